@@ -1,0 +1,224 @@
+"""Free-molecular aerodynamics of flat plates: Schaaf-Chambre pressures, Eq. (11) and (28).
+
+Conventions
+-----------
+For a face with outward normal ``n_out`` in a flow of unit direction ``r1``, the incidence
+alpha is the angle between the surface and the flow: ``sin(alpha) = -r1 . n_out``, positive
+on the windward face. With the molecular speed ratio ``s`` and ``x = s sin(alpha)``::
+
+    pn = q Cn(x),   Cn = (1/s^2) {[(2-sn) x/sqrt(pi) + (sn/2) sqrt(Tw/T)] e^-x^2
+                                  + [(2-sn)(1/2 + x^2) + (sn/2) sqrt(pi Tw/T) x][1 + erf x]}
+    pt = q (st/s) cos(alpha) G(x),   G = e^-x^2/sqrt(pi) + x [1 + erf x]
+
+where q = rho u^2 / 2 (Eq. 11 divided by q). The force per unit area on the face is
+``q (-Cn n_out + (st/s) G r1_t)`` with ``r1_t = r1 - (r1.n) n`` the part of the flow
+tangent to the face (its length is cos(alpha), so the cos(alpha) factor is built in).
+
+A thin sail has two faces, n_out = +n and -n (the lee face has x < 0, where Eq. 11 still
+holds). Summing both keeps the force smooth through edge-on, which the allocator needs.
+The paper keeps the windward face only (``faces="one"``); there the side force jumps as a
+sail passes edge-on.
+
+Sources: Schaaf & Chambre, "Flow of rarefied gases", Princeton (1958); the paper's Eq. (11),
+(28) and (38); Sentman (1961) for the tabulated check values in physics.md section 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.special import erf
+
+from .constants import K_BOLTZMANN
+from .errors import SurfaceModelError, check_positive, check_range
+
+SQRT_PI = math.sqrt(math.pi)
+
+Faces = Literal["two", "one"]
+
+
+@dataclass(frozen=True)
+class SurfaceModel:
+    """Gas-surface interaction of the sail film.
+
+    sigma_n, sigma_t
+        Normal and tangential accommodation coefficients, in [0, 1]. Default 1 (fully
+        diffuse re-emission), the usual assumption for LEO surfaces (Moe & Moe 2005).
+    wall_temperature_K
+        Sail temperature Tw, K. Default 300 K, a typical sunlit/eclipse mean for thin films.
+    faces
+        ``"two"`` (default) sums both faces of the thin sail; ``"one"`` keeps only the
+        windward face as in the paper.
+    """
+
+    sigma_n: float = 1.0
+    sigma_t: float = 1.0
+    wall_temperature_K: float = 300.0
+    faces: Faces = "two"
+
+    def __post_init__(self) -> None:
+        check_range("sigma_n", self.sigma_n, 0.0, 1.0, error=SurfaceModelError)
+        check_range("sigma_t", self.sigma_t, 0.0, 1.0, error=SurfaceModelError)
+        check_range("wall_temperature_K", self.wall_temperature_K, 0.0, 5000.0, low_inclusive=False, unit="K", error=SurfaceModelError)
+        if self.faces not in ("two", "one"):
+            raise SurfaceModelError(f'faces must be "two" or "one", got {self.faces!r}', parameter="faces")
+
+
+def speed_ratio(speed_m_s, temperature_K, mean_molecular_mass_kg):
+    """Molecular speed ratio s = u / sqrt(2 k_B T / m), dimensionless (Eq. 11)."""
+    u = check_positive("speed_m_s", speed_m_s, unit="m/s", error=SurfaceModelError)
+    t = check_positive("temperature_K", temperature_K, unit="K", error=SurfaceModelError)
+    m = check_positive("mean_molecular_mass_kg", mean_molecular_mass_kg, unit="kg", error=SurfaceModelError)
+    return u / np.sqrt(2.0 * K_BOLTZMANN * t / m)
+
+
+def normal_coefficient(x, s, tw_over_t, sigma_n):
+    """Cn(x) = pn / q of one face (Eq. 11), vectorised over x = s sin(alpha)."""
+    x = np.asarray(x, float)
+    e = np.exp(-x * x)
+    p = 1.0 + erf(x)
+    a = (2.0 - sigma_n) / SQRT_PI
+    b = 0.5 * sigma_n * np.sqrt(tw_over_t)
+    c = 2.0 - sigma_n
+    d = 0.5 * sigma_n * np.sqrt(math.pi * tw_over_t)
+    return ((a * x + b) * e + (c * (0.5 + x * x) + d * x) * p) / (s * s)
+
+
+def shear_function(x):
+    """G(x) = e^-x^2/sqrt(pi) + x [1 + erf x]; pt = q (sigma_t/s) cos(alpha) G (Eq. 11). G' = 1 + erf x."""
+    x = np.asarray(x, float)
+    return np.exp(-x * x) / SQRT_PI + x * (1.0 + erf(x))
+
+
+def face_pressures(sin_alpha, s, tw_over_t, surface: SurfaceModel):
+    """Normal and shear pressure of one face divided by q = rho u^2/2, Eq. (11).
+
+    ``sin_alpha`` is the incidence (positive on the windward side), vectorised.
+    Returns ``(pn/q, pt/q)``.
+    """
+    sa = np.clip(np.asarray(sin_alpha, float), -1.0, 1.0)
+    cos_alpha = np.sqrt(1.0 - sa * sa)
+    x = s * sa
+    pn = normal_coefficient(x, s, tw_over_t, surface.sigma_n)
+    pt = surface.sigma_t / s * cos_alpha * shear_function(x)
+    return pn, pt
+
+
+def cd_face_on(s, tw_over_t, sigma_n=1.0):
+    """Drag coefficient of a face-on flat plate referenced to its area, Eq. (28).
+
+    This is Cn(x = s). The lee face of a two-faced plate adds Cn(-s) ~ e^-s^2, below
+    1e-20 for s > 7, so Eq. (28) holds for both face models.
+    """
+    return normal_coefficient(s, s, tw_over_t, sigma_n)
+
+
+def cd_face_on_high_speed_limit(s, tw_over_t):
+    """The sigma_n = 1 asymptote of Eq. (28): 2 + 1/s^2 + sqrt(pi Tw/T)/s."""
+    return 2.0 + 1.0 / (s * s) + np.sqrt(math.pi * tw_over_t) / s
+
+
+def plate_drag_coefficient(angle_from_normal_rad, s, tw_over_t, surface: SurfaceModel):
+    """Drag coefficient (force along the flow / (q A)) of a flat plate at any incidence.
+
+    ``angle_from_normal_rad`` is the angle between the flow and the plate normal
+    (0 = face-on), vectorised. Uses the same face model as the sail loads.
+    """
+    delta = np.asarray(angle_from_normal_rad, float)
+    fx, _, _, _, _, _ = plate_force_in_plane(delta, np.array([-1.0, 0.0, 0.0]), s, tw_over_t, surface)
+    return -fx
+
+
+def plate_coefficients(x, s, tw_over_t, surface: SurfaceModel):
+    """Coefficients of the plate force ``f = -h n + k r1_t`` and their x-derivatives.
+
+    ``x = -s (r1 . n)`` is the incidence of the +n face times s. Returns
+    ``(h, k, dh/dx, dk/dx)``, from Eq. (11). For two faces h = Cn(x) - Cn(-x) (odd in x)
+    and k = (sigma_t/s)(G(x) + G(-x)) (even); with one face only the windward face counts.
+    exp and erf are evaluated once and shared (this is the loads' hot path).
+    """
+    sn, st = surface.sigma_n, surface.sigma_t
+    x = np.asarray(x, float)
+    inv_s2 = 1.0 / (s * s)
+    c = 2.0 - sn
+    d = 0.5 * sn * math.sqrt(math.pi * tw_over_t)
+    if surface.faces == "two":
+        # Cn(x) - Cn(-x) = [2(2-sn) x e/sqrt(pi) + 2(2-sn)(1/2 + x^2) erf x + 2 d x] / s^2
+        # G(x) + G(-x) = 2 e/sqrt(pi) + 2 x erf x; its derivative is 2 erf x.
+        xx = x * x
+        e = np.exp(-xx)
+        ef = erf(x)
+        xef = x * ef
+        h = ((2.0 * c / SQRT_PI) * x * e + c * (1.0 + 2.0 * xx) * ef + 2.0 * d * x) * inv_s2
+        k = (2.0 * st / s) * (e / SQRT_PI + xef)
+        dh = ((4.0 * c / SQRT_PI) * e + 4.0 * c * xef + 2.0 * d) * inv_s2
+        dk = (2.0 * st / s) * ef
+        return h, k, dh, dk
+    # One face: n_out = sign(x) n, incidence |x|; h = sign Cn(|x|), k = (st/s) G(|x|).
+    sign = np.where(x >= 0.0, 1.0, -1.0)
+    xa = np.abs(x)
+    xx = xa * xa
+    e = np.exp(-xx)
+    p = 1.0 + erf(xa)
+    a = c / SQRT_PI
+    b = 0.5 * sn * math.sqrt(tw_over_t)
+    quad = c * (0.5 + xx)
+    h = sign * ((a * xa + b) * e + (quad + d * xa) * p) * inv_s2
+    k = st / s * (e / SQRT_PI + xa * p)
+    dh = (a * e - 2.0 * xa * (a * xa + b) * e + (2.0 * c * xa + d) * p + (quad + d * xa) * 2.0 * e / SQRT_PI) * inv_s2
+    dk = st / s * p * sign
+    return h, k, dh, dk
+
+
+def plate_force_in_plane(angle_rad, flow, s, tw_over_t, surface: SurfaceModel):
+    """Force per unit area / q on plates whose normal lies in the x-y plane, and d/d(angle).
+
+    The normal is n = [cos a, sin a, 0] (a sail section of Eq. 14), ``angle_rad`` any shape,
+    ``flow`` the unit flow direction r1 (3,). Returns ``(fx, fy, fz, dfx, dfy, dfz)``, each
+    of the shape of ``angle_rad``. The force ``-h n + k r1_t`` with r1_t = r1 - (r1.n) n is
+    written as ``-g n + k r1`` with g = h + k (r1.n).
+    """
+    rx, ry, rz = float(flow[0]), float(flow[1]), float(flow[2])
+    cos, sin = np.cos(angle_rad), np.sin(angle_rad)
+    r1n = rx * cos + ry * sin
+    r1dn = ry * cos - rx * sin  # r1 . dn/da
+    h, k, dh, dk = plate_coefficients(-s * r1n, s, tw_over_t, surface)
+    g = h + k * r1n
+    fx = k * rx - g * cos
+    fy = k * ry - g * sin
+    fz = k * rz
+    # chain rule through x = -s r1.n: d/da of h and k, then of g = h + k r1.n
+    dk_da = (-s) * dk * r1dn
+    dg = (-s) * dh * r1dn + dk_da * r1n + k * r1dn
+    dfx = dk_da * rx - dg * cos + g * sin
+    dfy = dk_da * ry - dg * sin - g * cos
+    dfz = dk_da * rz
+    return fx, fy, fz, dfx, dfy, dfz
+
+
+@dataclass(frozen=True)
+class FlowCondition:
+    """Free-stream condition seen by the sails.
+
+    dynamic_pressure_Pa: q = rho u^2 / 2. speed_ratio: s (Eq. 11).
+    wall_to_gas_temperature: Tw / T.
+    """
+
+    dynamic_pressure_Pa: float
+    speed_ratio: float
+    wall_to_gas_temperature: float
+
+    def __post_init__(self) -> None:
+        check_range("dynamic_pressure_Pa", self.dynamic_pressure_Pa, 0.0, 1e6, unit="Pa", error=SurfaceModelError)
+        check_range("speed_ratio", self.speed_ratio, 0.0, 1e3, low_inclusive=False, error=SurfaceModelError)
+        check_range("wall_to_gas_temperature", self.wall_to_gas_temperature, 0.0, 1e3, low_inclusive=False, error=SurfaceModelError)
+
+    @classmethod
+    def from_atmosphere(cls, density_kg_m3, temperature_K, mean_molecular_mass_kg, speed_m_s, surface: SurfaceModel) -> "FlowCondition":
+        """Build the condition from an atmosphere state and the speed relative to the air."""
+        s = float(speed_ratio(speed_m_s, temperature_K, mean_molecular_mass_kg))
+        rho = float(check_range("density_kg_m3", density_kg_m3, 0.0, 2.0, unit="kg/m^3", error=SurfaceModelError))
+        return cls(0.5 * rho * float(speed_m_s) ** 2, s, surface.wall_temperature_K / float(temperature_K))
