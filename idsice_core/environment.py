@@ -68,3 +68,34 @@ def flow_condition(
         float(state.density_kg_m3), float(state.temperature_K), float(state.mean_molecular_mass_kg),
         float(circular_speed(altitude_m)), surface,
     )
+
+
+def cd_face_on_profile(
+    altitudes_m,
+    surface: SurfaceModel = SurfaceModel(),
+    space_weather: atmosphere.SpaceWeather | None = None,
+    *,
+    model: AtmosphereModel = "nrlmsis2.1",
+    time=DEFAULT_EPOCH,
+) -> np.ndarray:
+    """Fig. 8: Cd of a face-on plate (Eq. 28) against altitude, with s and T from the atmosphere."""
+    from .aero import cd_face_on, speed_ratio
+
+    altitudes = np.atleast_1d(np.asarray(altitudes_m, float))
+    state = atmosphere_state(altitudes, space_weather, model=model, time=time)
+    s = speed_ratio(circular_speed(altitudes), state.temperature_K, state.mean_molecular_mass_kg)
+    return cd_face_on(s, surface.wall_temperature_K / state.temperature_K, surface.sigma_n)
+
+
+def reproduction_rows():
+    """Fig. 8 rows: face-on Cd at 500 km and its range over 300-800 km."""
+    from .reproduce import ReproRow
+
+    cd_500 = float(cd_face_on_profile(500e3)[0])
+    band = cd_face_on_profile(np.linspace(300e3, 800e3, 51))
+    text = "nearly constant; the paper uses 2.2"
+    return [
+        ReproRow("cd_500km", "face-on Cd at 500 km (F10.7=150, Tw=300 K, sigma=1)", 2.2, cd_500, "-", "Eq. (28), Fig. 8"),
+        ReproRow("cd_min_300_800km", "lowest face-on Cd over 300-800 km", text, float(band.min()), "-", "Eq. (28), Fig. 8"),
+        ReproRow("cd_max_300_800km", "highest face-on Cd over 300-800 km", text, float(band.max()), "-", "Eq. (28), Fig. 8"),
+    ]

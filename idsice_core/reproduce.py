@@ -30,6 +30,7 @@ class ReproRow:
 
 #: "module:function" entries, each returning a list of ReproRow. Order is the table's order.
 SECTIONS = [
+    "idsice_core.environment:reproduction_rows",
     "idsice_core.authority:reproduction_rows",
     "idsice_core.frame:reproduction_rows",
 ]
