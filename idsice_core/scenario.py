@@ -1,0 +1,352 @@
+"""The IDSICE scenario, schema ``idsice-scenario/1``: one validated model for files, API and UI.
+
+A scenario is the boundary format of IDSICE: units are in the field names (``altitude_km``,
+``stuck_deg``), every numeric field is bounded, unknown fields are rejected, and every
+omitted field takes the value of the paper's baseline (Qu, Xu, Luo 2019):
+
+- spacecraft: the section 3.1 design, with Table 1's inertia as an override
+  (Jx, Jy, Jz = 1.93, 1.55, 0.39 kg m^2; Eq. 15 does not reproduce it, physics.md section 2);
+- attitude: Table 1 (500 km, Euler angles 1 deg, rates 0.001 deg/s) and the section 4.1 LQR
+  weights (Q = (180/pi)^2 on the angles, R = 1e12);
+- motor: Table 2 (0.36 W, 34 rpm, 23.52 mN m);
+- orbit and deorbit: Table 3 (2 kg, 64 m^2, 685 x 330 km, 9 deg) with the paper's Cd = 2.2;
+- environment: F10.7 = F10.7a = 150 sfu, Ap = 4 (moderate activity, quiet field), NRLMSIS 2.1,
+  epoch 2019-01-01T00:00Z (the paper gives none) at latitude = longitude = 0.
+
+The limits on the work one scenario may ask for (``LIMITS``) are enforced here, so a file,
+a REST request and a slider all meet the same bounds; the message names the limit.
+
+This module is pure (pydantic only). :mod:`idsice_core.evaluate` turns a scenario into SI
+inputs of the core models and into results.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from datetime import datetime, timezone
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from .environment import DEFAULT_EPOCH
+from .frame import DEFAULT_GAS_MOLES, FrameMaterial
+from .geometry import MAX_SAILS, PAPER_TABLE1_INERTIA_KGM2
+
+SCHEMA_ID = "idsice-scenario/1"
+
+#: Work limits of one evaluation (documented in docs/scenarios.md). Each is enforced by a
+#: field bound or a cross-field check whose message names the limit.
+LIMITS: dict[str, float] = {
+    "attitude_duration_s_max": 20000.0,  # ~3.5 orbits at 500 km; the paper shows 3000 s
+    "attitude_control_period_s_min": 0.05,
+    "attitude_steps_max": 20000,  # duration_s / control_period_s
+    "deorbit_max_days_max": 3650.0,  # 10 years of numerical propagation
+    "series_points_max": 5000,  # samples per returned time series
+    "failed_elements_max": 2 * MAX_SAILS,
+}
+
+_FRAME = FrameMaterial()
+_EPOCH_DEFAULT = datetime.fromisoformat(str(DEFAULT_EPOCH.astype("datetime64[s]"))).replace(tzinfo=timezone.utc)
+_EPOCH_MIN = datetime(1950, 1, 1, tzinfo=timezone.utc)
+_EPOCH_MAX = datetime(2100, 12, 31, tzinfo=timezone.utc)
+
+
+class _Section(BaseModel):
+    """Common configuration: unknown fields rejected, no NaN/inf, immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
+
+
+def _cross_error(loc: tuple, message: str, value: Any, limit_name: str | None = None) -> ValidationError:
+    """A validation error at ``loc`` (relative to the model being validated)."""
+    ctx = {"reason": message} if limit_name is None else {"reason": message, "limit": limit_name}
+    kind = "limit_exceeded" if limit_name else "inconsistent"
+    return ValidationError.from_exception_data(
+        "Scenario", [InitErrorDetails(type=PydanticCustomError(kind, "{reason}", ctx), loc=loc, input=value)]
+    )
+
+
+Inertia = Annotated[float, Field(gt=0.0, le=1e6, description="principal moment, kg m^2")]
+
+
+class SpacecraftSpec(_Section):
+    """Geometry and masses (paper section 3.1, Eq. 15). Lengths in m, masses in kg."""
+
+    cubesat_edge_m: float = Field(0.1, gt=0.0, le=10.0, description="CubeSat edge a, m")
+    cubesat_mass_kg: float = Field(1.33, gt=0.0, le=1000.0, description="CubeSat mass m1, kg")
+    sail_count: int = Field(4, ge=2, le=MAX_SAILS, multiple_of=2, description="number of sails n (even)")
+    sail_length_m: float = Field(8.0, gt=0.0, le=100.0, description="sail length l along z_b, m")
+    sail_width_m: float = Field(2.0, gt=0.0, le=100.0, description="sail width w along y_b, m")
+    sail_mass_kg: float = Field(0.0, ge=0.0, le=100.0, description="mass of one sail m3, kg")
+    element_mass_kg: float = Field(0.0125, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
+    frame_mass_kg: float = Field(0.57, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
+    sail_scale: float = Field(
+        1.0, gt=0.0, le=16.0,
+        description="multiplies each sail's area, keeping its aspect ratio (Fig. 14); applied to sail_length_m and sail_width_m",
+    )
+    inertia_override_kgm2: tuple[Inertia, Inertia, Inertia] | None = Field(
+        tuple(float(j) for j in PAPER_TABLE1_INERTIA_KGM2),
+        description="[Jx, Jy, Jz] used by the attitude model instead of Eq. (15); null = from geometry. Baseline: Table 1",
+    )
+
+
+class SurfaceSpec(_Section):
+    """Gas-surface interaction of the sail film (Eq. 11)."""
+
+    sigma_n: float = Field(1.0, ge=0.0, le=1.0, description="normal accommodation coefficient")
+    sigma_t: float = Field(1.0, ge=0.0, le=1.0, description="tangential accommodation coefficient")
+    wall_temperature_K: float = Field(300.0, gt=0.0, le=5000.0, description="sail temperature Tw, K")
+    faces: Literal["two", "one"] = Field("two", description='"two": both faces of the thin sail; "one": windward only (the paper)')
+
+
+class EnvironmentSpec(_Section):
+    """Atmosphere model and space weather (NRLMSIS always gets the indices explicitly)."""
+
+    atmosphere: Literal["nrlmsis2.1", "exponential"] = "nrlmsis2.1"
+    f107: float = Field(150.0, ge=0.0, le=400.0, description="daily F10.7 of the previous day, sfu")
+    f107a: float = Field(150.0, ge=0.0, le=400.0, description="81-day mean F10.7, sfu")
+    ap: float = Field(4.0, ge=0.0, le=400.0, description="daily Ap index")
+    epoch: datetime = Field(_EPOCH_DEFAULT, description="ISO 8601 UTC, e.g. 2019-01-01T00:00:00Z (1950-2100)")
+    latitude_deg: float = Field(0.0, ge=-90.0, le=90.0, description="geodetic latitude of the attitude-model atmosphere, deg")
+    longitude_deg: float = Field(0.0, ge=-180.0, le=360.0, description="longitude of the attitude-model atmosphere, deg")
+
+    @field_validator("epoch")
+    @classmethod
+    def _utc(cls, value: datetime) -> datetime:
+        if value.tzinfo is None or value.utcoffset() is None:
+            raise ValueError("epoch must state its time zone: UTC, e.g. 2019-01-01T00:00:00Z")
+        value = value.astimezone(timezone.utc)
+        if not _EPOCH_MIN <= value <= _EPOCH_MAX:
+            raise ValueError("epoch must be between 1950-01-01 and 2100-12-31 UTC")
+        return value
+
+
+class LqrSpec(_Section):
+    """LQR weights of section 4.1: Q = diag((180/pi)^2 q_angle I3, (180/pi)^2 q_rate I3), R = r I3."""
+
+    q_angle: float = Field(1.0, ge=0.0, le=1e12, description="weight on the Euler angles (paper: 1)")
+    q_rate: float = Field(0.0, ge=0.0, le=1e12, description="weight on the Euler rates (paper: 0)")
+    r: float = Field(1e12, gt=0.0, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
+    horizon: Literal["infinite", "finite"] = Field(
+        "infinite", description='"infinite": algebraic Riccati; "finite": Eq. (33) with K(t_f) = 0 at t_f = duration_s'
+    )
+
+
+class FailedElementSpec(_Section):
+    """An element stuck at a fixed angle (frames.py numbering)."""
+
+    sail: int = Field(ge=0, le=MAX_SAILS - 1, description="sail index 0..n-1, in order of increasing y_b")
+    element: Literal[1, 2] = Field(description="1: top, z = +l/2; 2: bottom, z = -l/2")
+    stuck_deg: float = Field(ge=-180.0, le=180.0, description="angle the element is stuck at, deg (0 = face-on)")
+
+
+Angle3 = tuple[
+    Annotated[float, Field(ge=-180.0, le=180.0)], Annotated[float, Field(ge=-180.0, le=180.0)], Annotated[float, Field(ge=-180.0, le=180.0)]
+]
+Rate3 = tuple[Annotated[float, Field(ge=-10.0, le=10.0)], Annotated[float, Field(ge=-10.0, le=10.0)], Annotated[float, Field(ge=-10.0, le=10.0)]]
+
+
+class AttitudeSpec(_Section):
+    """Attitude-control case (AC mode), Table 1, on a circular orbit at ``altitude_km``."""
+
+    altitude_km: float = Field(500.0, ge=150.0, le=1000.0, description="circular-orbit altitude, km")
+    initial_euler_deg: Angle3 = Field((1.0, 1.0, 1.0), description="[roll, pitch, yaw] at t = 0, deg (1-2-3 sequence)")
+    initial_rates_deg_s: Rate3 = Field((0.001, 0.001, 0.001), description="Euler-angle rates at t = 0, deg/s")
+    duration_s: float = Field(3000.0, gt=0.0, le=LIMITS["attitude_duration_s_max"], description="simulated time, s")
+    control_period_s: float = Field(
+        1.0, ge=LIMITS["attitude_control_period_s_min"], le=600.0, description="control (zero-order-hold) period, s"
+    )
+    lqr: LqrSpec = LqrSpec()
+    failed_elements: list[FailedElementSpec] = Field(
+        default_factory=list, max_length=int(LIMITS["failed_elements_max"]), description="stuck elements"
+    )
+    series_points: int = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
+
+    @field_validator("control_period_s")
+    @classmethod
+    def _steps(cls, period: float, info) -> float:
+        duration = info.data.get("duration_s")
+        limit = LIMITS["attitude_steps_max"]
+        if duration is not None and duration / period > limit:
+            reason = f"duration_s / control_period_s = {duration / period:.0f} control steps exceeds the limit attitude_steps_max = {limit:g}"
+            raise PydanticCustomError("limit_exceeded", "{reason}", {"reason": reason, "limit": "attitude_steps_max"})
+        return period
+
+    @field_validator("failed_elements")
+    @classmethod
+    def _unique(cls, failed: list[FailedElementSpec]) -> list[FailedElementSpec]:
+        seen = set()
+        for item in failed:
+            key = (item.sail, item.element)
+            if key in seen:
+                raise ValueError(f"element (sail {item.sail}, element {item.element}) is listed twice")
+            seen.add(key)
+        return failed
+
+
+class MotorSpec(_Section):
+    """Stepper motor of each element, Table 2 (OT-16GA030PA-115)."""
+
+    rated_power_W: float = Field(0.36, gt=0.0, le=100.0, description="rated power, W")
+    rated_speed_rpm: float = Field(34.0, gt=0.0, le=10000.0, description="rated speed, rpm")
+    rated_torque_mNm: float = Field(23.52, gt=0.0, le=10000.0, description="rated torque, mN m")
+    step_deg: float = Field(0.0, ge=0.0, le=90.0, description="step angle, deg; 0 = no quantisation")
+
+
+class FrameSpec(_Section):
+    """Inflatable frame (section 5.1, Eqs. 34-37); defaults documented in idsice_core.frame."""
+
+    gas_moles: float = Field(DEFAULT_GAS_MOLES, ge=0.0, le=1e4, description="gas in the frame, mol")
+    tube_inner_radius_m: float = Field(_FRAME.tube_inner_radius_m, gt=0.0, le=1.0, description="tube inner radius r, m")
+    wall_thickness_m: float = Field(_FRAME.wall_thickness_m, gt=0.0, le=0.1, description="wall thickness d, m")
+    wall_modulus_Pa: float = Field(_FRAME.wall_modulus_Pa, gt=0.0, le=1e12, description="wall Young's modulus E2, Pa")
+    allowable_stress_Pa: float = Field(_FRAME.allowable_stress_Pa, gt=0.0, le=1e11, description="allowable stress [sigma], Pa")
+    deflection_ratio: float = Field(_FRAME.deflection_ratio, gt=0.0, le=1.0, description="allowable deflection / span, epsilon")
+    gas_gamma: float = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
+    gas_temperature_K: float = Field(_FRAME.gas_temperature_K, gt=0.0, le=1000.0, description="gas temperature T, K")
+    load_altitude_km: float | None = Field(
+        None, ge=100.0, le=1000.0,
+        description="altitude of the load case (sails face-on, DO), km; null = the orbit's perigee_alt_km",
+    )
+
+
+class OrbitSpec(_Section):
+    """Initial osculating orbit of the de-orbit phase, Table 3. Altitudes above the ellipsoid's equatorial radius."""
+
+    perigee_alt_km: float = Field(330.0, ge=100.0, le=1000.0, description="perigee altitude, km")
+    apogee_alt_km: float = Field(685.0, ge=100.0, le=1000.0, description="apogee altitude, km")
+    inclination_deg: float = Field(9.0, ge=0.0, le=180.0, description="inclination, deg")
+    raan_deg: float = Field(0.0, ge=0.0, le=360.0, description="right ascension of the ascending node, deg")
+    arg_perigee_deg: float = Field(0.0, ge=0.0, le=360.0, description="argument of perigee, deg")
+    true_anomaly_deg: float = Field(0.0, ge=0.0, le=360.0, description="true anomaly at the epoch, deg")
+
+    @model_validator(mode="after")
+    def _apogee_above_perigee(self) -> "OrbitSpec":
+        if self.apogee_alt_km < self.perigee_alt_km:
+            raise _cross_error(
+                ("apogee_alt_km",),
+                f"apogee_alt_km ({self.apogee_alt_km:g}) must not be below perigee_alt_km ({self.perigee_alt_km:g})",
+                self.apogee_alt_km,
+            )
+        return self
+
+
+class DeorbitSpec(_Section):
+    """De-orbit case (Table 3): ballistic data and stop conditions."""
+
+    mode: Literal["DO", "OF", "CS"] = Field("DO", description="DO: sails face-on; OF: edge-on; CS: stowed 1U cube")
+    mass_kg: float | None = Field(2.0, gt=0.0, le=1000.0, description="mass, kg; null = the spacecraft's total mass")
+    cd: float | None = Field(2.2, gt=0.0, le=10.0, description="drag coefficient; null = from the free-molecular model (Eq. 28)")
+    area_m2: float | None = Field(64.0, gt=0.0, le=1e4, description="drag reference area, m^2; null = from geometry and mode")
+    end_alt_km: float = Field(100.0, ge=80.0, le=200.0, description="altitude counted as re-entry, km")
+    max_days: float = Field(30.0, gt=0.0, le=LIMITS["deorbit_max_days_max"], description="longest propagation, days")
+    series_points: int = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
+
+
+class Scenario(_Section):
+    """A complete IDSICE scenario (schema ``idsice-scenario/1``). Omitted fields: the paper's baseline."""
+
+    schema_: Literal["idsice-scenario/1"] = Field(SCHEMA_ID, alias="schema", description="schema identifier")
+    name: str = Field("", max_length=200, description="short title")
+    description: str = Field("", max_length=5000, description="free text")
+    spacecraft: SpacecraftSpec = SpacecraftSpec()
+    surface: SurfaceSpec = SurfaceSpec()
+    environment: EnvironmentSpec = EnvironmentSpec()
+    attitude: AttitudeSpec = AttitudeSpec()
+    motor: MotorSpec = MotorSpec()
+    frame: FrameSpec = FrameSpec()
+    orbit: OrbitSpec = OrbitSpec()
+    deorbit: DeorbitSpec = DeorbitSpec()
+
+    @model_validator(mode="after")
+    def _failed_elements_exist(self) -> "Scenario":
+        n = self.spacecraft.sail_count
+        for i, item in enumerate(self.attitude.failed_elements):
+            if item.sail >= n:
+                raise _cross_error(
+                    ("attitude", "failed_elements", i, "sail"),
+                    f"sail must be in [0, {n - 1}] for spacecraft.sail_count = {n}, got {item.sail}", item.sail,
+                )
+        return self
+
+    # --- serialisation ---------------------------------------------------------------------
+    def to_json_dict(self) -> dict:
+        """The scenario as plain JSON types, every field present (``schema`` by its alias)."""
+        return self.model_dump(mode="json", by_alias=True)
+
+    def to_json(self, *, indent: int | None = 2) -> str:
+        """The scenario file text."""
+        return json.dumps(self.to_json_dict(), indent=indent, ensure_ascii=False)
+
+    def canonical_json(self) -> str:
+        """Canonical text: every field, sorted keys, no whitespace. Equal scenarios give equal text."""
+        return json.dumps(self.to_json_dict(), sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+
+    def content_id(self) -> str:
+        """SHA-256 (hex, 64 characters) of :meth:`canonical_json`: the scenario's id."""
+        return hashlib.sha256(self.canonical_json().encode("utf-8")).hexdigest()
+
+
+def baseline_scenario() -> Scenario:
+    """The paper's baseline (Tables 1-3, default environment F10.7 = F10.7a = 150, Ap = 4)."""
+    return Scenario(
+        name="Paper baseline (Qu, Xu, Luo 2019)",
+        description=(
+            "Tables 1-3 of Qu, Xu, Luo (2019): 1U CubeSat with four 2 m x 8 m sails, Table 1 inertia, "
+            "attitude control at 500 km, Table 2 motor, de-orbit from 685 x 330 km at 9 deg with "
+            "Cd = 2.2 and 64 m^2; NRLMSIS 2.1 with F10.7 = F10.7a = 150, Ap = 4 at 2019-01-01T00:00Z."
+        ),
+    )
+
+
+def load_scenario(data: dict | str | bytes) -> Scenario:
+    """Validate a scenario from a dict or JSON text; raises ``pydantic.ValidationError``."""
+    if isinstance(data, (str, bytes)):
+        return Scenario.model_validate_json(data)
+    return Scenario.model_validate(data)
+
+
+def scenario_json_schema() -> dict:
+    """JSON Schema (draft 2020-12) of the scenario file, as pydantic generates it for validation."""
+    schema = Scenario.model_json_schema(by_alias=True, mode="validation")
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "IDSICE scenario (idsice-scenario/1)"
+    return schema
+
+
+def error_path(loc: tuple | list) -> str:
+    """Dotted field path of a pydantic error location, e.g. ``attitude.failed_elements.0.sail``."""
+    return ".".join(str(part) for part in loc)
+
+
+#: (field path, pydantic error type) -> name of the LIMITS entry that bound enforces.
+_LIMIT_BOUNDS = {
+    (("attitude", "duration_s"), "less_than_equal"): "attitude_duration_s_max",
+    (("attitude", "control_period_s"), "greater_than_equal"): "attitude_control_period_s_min",
+    (("attitude", "series_points"), "less_than_equal"): "series_points_max",
+    (("attitude", "failed_elements"), "too_long"): "failed_elements_max",
+    (("deorbit", "series_points"), "less_than_equal"): "series_points_max",
+    (("deorbit", "max_days"), "less_than_equal"): "deorbit_max_days_max",
+}
+
+
+def describe_errors(exc: ValidationError, prefix: tuple = ()) -> list[dict]:
+    """Plain-JSON description of a scenario's validation errors, one dict per error.
+
+    Each has ``loc`` (``prefix`` + the field's location), ``path`` (dotted, without the
+    prefix), ``msg``, ``type`` and, where a work limit of :data:`LIMITS` was exceeded,
+    ``limit`` (its name, also appended to the message).
+    """
+    out = []
+    for err in exc.errors(include_url=False, include_input=False):
+        loc = tuple(err["loc"])
+        item = {"loc": [*prefix, *loc], "path": error_path(loc), "msg": err["msg"], "type": err["type"]}
+        limit = _LIMIT_BOUNDS.get((loc, err["type"])) or (err.get("ctx") or {}).get("limit")
+        if limit:
+            item["limit"] = limit
+            if limit not in item["msg"]:
+                item["msg"] = f"{item['msg']} (work limit {limit} = {LIMITS[limit]:g})"
+        out.append(item)
+    return out
