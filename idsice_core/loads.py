@@ -5,8 +5,9 @@ n(z) = [cos d(z), sin d(z), 0] with the Eq. (14) twist d(z) = (d1 + d2)/2 + (d1 
 and carries dF = q f(n, r1) w dz, where f is the flat-plate force per unit area divided by q
 from :mod:`idsice_core.aero`. The torque about the centre of mass is dM = r x dF. Pressure is
 uniform across a flat strip, so offsets across the width do not change the torque. The
-integral over z uses Gauss-Legendre quadrature (default 8 nodes, exact to ~1e-10 for the
-smooth two-face law).
+integral over z uses Gauss-Legendre quadrature; by default the node count follows the
+largest twist (8 nodes up to 0.6 rad, more beyond, see ``nodes_for_twist``), which keeps
+the torque within ~1e-6 relative of a converged reference.
 
 Element numbering and frames are those of :mod:`idsice_core.frames`. This is the general
 vector form: any attitude (through the body-frame flow direction r1_b) and any 2n angles.
@@ -24,7 +25,19 @@ from .constants import MU_EARTH
 from .errors import ConfigurationError, IdsiceError, check_finite, check_positive
 from .geometry import Configuration
 
-DEFAULT_NODES = 8
+#: Gauss-Legendre nodes per sail against the largest twist |delta1 - delta2| (rad): the
+#: section law varies on a scale of ~1/s rad, so larger twists need more nodes. Each rung
+#: keeps the torque within ~1e-6 relative of a 64-node reference at s ~ 7.
+_NODE_LADDER = ((0.6, 8), (1.0, 12), (1.2, 16), (1.8, 24), (2.4, 32), (3.2, 40), (4.0, 48))
+MAX_NODES = 64
+
+
+def nodes_for_twist(max_twist_rad: float) -> int:
+    """Quadrature nodes that resolve a sail twisted by ``max_twist_rad`` (see _NODE_LADDER)."""
+    for limit, nodes in _NODE_LADDER:
+        if max_twist_rad <= limit:
+            return nodes
+    return MAX_NODES
 
 
 @dataclass(frozen=True)
@@ -103,13 +116,14 @@ def sail_loads(
     flow: FlowCondition,
     surface: SurfaceModel = SurfaceModel(),
     *,
-    n_nodes: int = DEFAULT_NODES,
+    n_nodes: int | None = None,
 ) -> Loads:
     """Force and torque on all sails and their analytic Jacobians (Eqs. 16-19).
 
     config: geometry. deltas: the 2n element angles, rad. flow_body: unit free-stream
     direction r1_b in S_b (see :func:`idsice_core.frames.flow_direction_body`). flow: the
     free-stream condition. surface: gas-surface model (two faces by default).
+    n_nodes: quadrature nodes per sail; None picks them from the twist (``nodes_for_twist``).
     """
     deltas = check_finite("deltas", deltas)
     if deltas.shape != (config.n_elements,):
@@ -117,14 +131,16 @@ def sail_loads(
     r1 = check_finite("flow_body", flow_body)
     if r1.shape != (3,) or not 0.999 < float(np.linalg.norm(r1)) < 1.001:
         raise IdsiceError(f"flow_body must be a unit 3-vector, got {flow_body!r}", parameter="flow_body")
-    if not 1 <= int(n_nodes) <= 64:
-        raise IdsiceError(f"n_nodes must be in [1, 64], got {n_nodes}", parameter="n_nodes")
-    return sail_loads_unchecked(config, deltas, r1, flow, surface, int(n_nodes))
+    if n_nodes is not None and not 1 <= int(n_nodes) <= MAX_NODES:
+        raise IdsiceError(f"n_nodes must be in [1, {MAX_NODES}], got {n_nodes}", parameter="n_nodes")
+    return sail_loads_unchecked(config, deltas, r1, flow, surface, None if n_nodes is None else int(n_nodes))
 
 
-def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=DEFAULT_NODES) -> Loads:
+def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loads:
     """:func:`sail_loads` without input checks, for inner loops that already validated."""
     n = config.n_sails
+    if n_nodes is None:
+        n_nodes = nodes_for_twist(float(np.abs(deltas[0::2] - deltas[1::2]).max()))
     _, _, twist = _quadrature(n_nodes)
     angle = deltas.reshape(n, 2) @ twist  # Eq. (14), (n, k)
     f = np.stack(plate_force_in_plane(angle, r1, flow.speed_ratio, flow.wall_to_gas_temperature, surface))
