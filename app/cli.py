@@ -1,5 +1,8 @@
 """The ``idsice`` command line.
 
+Subcommands: ``baseline``, ``validate FILE``, ``run FILE [--out results.json] [--csv DIR]``,
+``schema``, ``reproduce`` and ``serve [--host] [--port] [--viewer-port]``.
+
 Exit codes: 0 success, 2 invalid input (the message names the field), 1 any other failure.
 """
 
@@ -8,8 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
-from idsice_core.errors import IdsiceError
+from idsice_core.errors import IdsiceError, NumericalError
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 
@@ -22,6 +26,21 @@ def _format_value(value) -> str:
     return f"{value:.4g}"
 
 
+def _write_or_print(text: str, out: str | None) -> None:
+    if out:
+        Path(out).write_text(text + "\n", encoding="utf-8")
+    else:
+        print(text)
+
+
+def _read_scenario(path: str):
+    """Load and validate a scenario file (pydantic ValidationError if invalid, OSError if unreadable)."""
+    from idsice_core.scenario import load_scenario
+
+    return load_scenario(Path(path).read_bytes())
+
+
+# --- subcommands ---------------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from idsice_core.reproduce import reproduction_rows
 
@@ -39,23 +58,188 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_baseline(args: argparse.Namespace) -> int:
+    from idsice_core.scenario import baseline_scenario
+
+    _write_or_print(baseline_scenario().to_json(), args.out)
+    return EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from idsice_core.scenario import scenario_json_schema
+
+    _write_or_print(json.dumps(scenario_json_schema(), indent=2), args.out)
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    scenario = _read_scenario(args.file)
+    print(f"{args.file}: valid {scenario.schema_} scenario, id {scenario.content_id()}")
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from idsice_core.evaluate import PARTS, SERIES, evaluate, series_csv
+
+    scenario = _read_scenario(args.file)
+    parts = args.parts or PARTS
+
+    def progress(part: str, index: int, total: int, elapsed_s: float | None) -> None:
+        if elapsed_s is None:
+            print(f"[{index}/{total}] {part} ...", file=sys.stderr, flush=True)
+        else:
+            print(f"[{index}/{total}] {part} done in {elapsed_s:.2f} s", file=sys.stderr, flush=True)
+
+    results = evaluate(scenario, parts=parts, progress=None if args.quiet else progress)
+    print(format_summary(scenario, results))
+    if args.out:
+        Path(args.out).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+        print(f"results written to {args.out}")
+    if args.csv:
+        directory = Path(args.csv)
+        directory.mkdir(parents=True, exist_ok=True)
+        for which in SERIES:
+            if ("deorbit" if which == "deorbit" else "attitude") in results:
+                path = directory / f"{which}.csv"
+                path.write_text(series_csv(results, which), encoding="utf-8")
+                print(f"series written to {path}")
+    return EXIT_OK
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        from app.server import serve
+    except ImportError as exc:
+        print(f"error: the server is not available ({exc})", file=sys.stderr)
+        return EXIT_FAILURE
+    return int(serve(host=args.host, port=args.port, viewer_port=args.viewer_port) or EXIT_OK)
+
+
+# --- summary -------------------------------------------------------------------------------
+def _vec(values, fmt: str = "{:.4g}") -> str:
+    return ", ".join(fmt.format(v) for v in values)
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "none"
+    if seconds < 600:
+        return f"{seconds:.1f} s"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.2f} h"
+    return f"{seconds / 86400:.1f} d"
+
+
+def format_summary(scenario, results: dict) -> str:
+    """A readable summary of the results, one quantity per line."""
+    lines = [f"scenario {scenario.name or '(unnamed)'}  id {scenario.content_id()[:12]}"]
+
+    def row(label: str, text: str) -> None:
+        lines.append(f"  {label:<24}{text}")
+
+    if "sizing" in results:
+        s = results["sizing"]
+        f = s["frame"]
+        lines.append("sizing")
+        row("total mass", f"{s['total_mass_kg']:.4g} kg")
+        override = scenario.spacecraft.inertia_override_kgm2 is not None
+        row("inertia used", f"[{_vec(s['inertia_used_kgm2'])}] kg m^2" + (" (override)" if override else " (Eq. 15)"))
+        row("inertia from geometry", f"[{_vec(s['inertia_geometry_kgm2'])}] kg m^2 (Eq. 15)")
+        row("sail area", f"{s['sail_area_m2']:.4g} m^2 ({scenario.spacecraft.sail_count} x {s['sail_area_each_m2']:.4g} m^2)")
+        row("Cd face-on", f"{s['cd_face_on']:.4f} at {s['flow']['altitude_km']:g} km (Eq. 28)")
+        row("max torque x, y, z", f"[{_vec(s['max_torque_Nm'], '{:.3e}')}] N m")
+        verdict = "OK" if f["ok"] else "FAIL"
+        row("frame", f"{verdict}: {f['gas_moles']:.4g} mol, needs {f['min_moles']:.4g} mol ({f['governing']} governs)")
+        row("frame deflection", f"{f['deflection_m']:.4g} m (allowed {f['allowable_deflection_m']:.4g} m)")
+        row("frame stress", f"{f['stress_Pa']:.4g} Pa (allowed {f['allowable_stress_Pa']:.4g} Pa)")
+    if "attitude" in results:
+        a = results["attitude"]
+        lines.append("attitude")
+        row("settle (closed loop)", _duration(a["settle_s"]))
+        row("settle (linear model)", _duration(a["linear_settle_s"]))
+        row("peak torque", f"{a['peak_torque_Nm']:.3e} N m")
+        row("torque error", f"{100 * a['torque_error_rel']:.2f} % (realised vs commanded)")
+        row("motor energy", f"{a['energy_J']:.4g} J")
+    if "deorbit" in results:
+        d = results["deorbit"]
+        spread = d["spread_reentry_s"]
+        lines.append("deorbit")
+        row("re-entry", _duration(d["reentry_s"]) + ("" if d["reentered"] else f" within {scenario.deorbit.max_days:g} days"))
+        row("ballistic", f"m = {d['mass_kg']:.4g} kg, Cd = {d['cd']:.4g}, A = {d['area_m2']:.4g} m^2")
+        row("F10.7 = 70 / 150 / 250", " / ".join(_duration(spread[k]) for k in ("f107_70", "f107_150", "f107_250")))
+    if "lifetime" in results:
+        life = results["lifetime"]
+        lines.append("lifetime")
+        row("lifetime", "none found" if life["days"] is None else f"{life['days']:.4g} days ({life['method']})")
+        c = life["compliance"]
+        row("25-year rule", "met" if c["rule_25y"] else "NOT met")
+        row("5-year rule", "met" if c["rule_5y"] else "NOT met")
+    return "\n".join(lines)
+
+
+# --- parser and entry point ----------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
+    from app.settings import Settings
+
     parser = argparse.ArgumentParser(prog="idsice", description="Mission design for the In-Drag Sail with Individually Controllable Elements.")
     sub = parser.add_subparsers(dest="command", required=True)
+
     p = sub.add_parser("reproduce", help="print the paper-reproduction table")
     p.add_argument("--json", action="store_true", help='print {"rows": [...]} as JSON')
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("baseline", help="print the paper's baseline scenario (JSON)")
+    p.add_argument("--out", metavar="FILE", help="write to FILE instead of printing")
+    p.set_defaults(func=cmd_baseline)
+
+    p = sub.add_parser("validate", help="check a scenario file")
+    p.add_argument("file", metavar="FILE")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="evaluate a scenario file and print a summary")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--out", metavar="results.json", help="write the full results as JSON")
+    p.add_argument("--csv", metavar="DIR", help="write the time series as CSV files into DIR")
+    p.add_argument("--parts", nargs="+", choices=("sizing", "attitude", "deorbit", "lifetime"), help="evaluate only these parts")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("schema", help="print the scenario JSON Schema")
+    p.add_argument("--out", metavar="FILE", help="write to FILE instead of printing")
+    p.set_defaults(func=cmd_schema)
+
+    defaults = Settings()
+    p = sub.add_parser("serve", help="start the dashboard, API and 3D viewer")
+    p.add_argument("--host", default=defaults.host, help=f"address to listen on (default {defaults.host})")
+    p.add_argument("--port", type=int, default=defaults.port, help=f"HTTP port (default {defaults.port})")
+    p.add_argument("--viewer-port", type=int, default=defaults.viewer_port, help=f"viser port (default {defaults.viewer_port})")
+    p.set_defaults(func=cmd_serve)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from pydantic import ValidationError
+
+    from idsice_core.scenario import describe_errors
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except IdsiceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except ValidationError as exc:
+        for item in describe_errors(exc):
+            print(f"error: {item['path'] or '(scenario)'}: {item['msg']}", file=sys.stderr)
         return EXIT_INVALID
+    except NumericalError as exc:
+        print(f"error: {exc.parameter or 'evaluation'}: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except IdsiceError as exc:
+        where = f"{exc.parameter}: " if exc.parameter else ""
+        print(f"error: {where}{exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except OSError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_FAILURE

@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 from datetime import datetime, timezone
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -332,19 +332,24 @@ _LIMIT_BOUNDS = {
 }
 
 
-def describe_errors(exc: ValidationError, prefix: tuple = ()) -> list[dict]:
-    """Plain-JSON description of a scenario's validation errors, one dict per error.
+def describe_errors(errors: ValidationError | Sequence[dict], prefix: tuple = (), *, strip: int = 0) -> list[dict]:
+    """Plain-JSON description of validation errors, one dict per error.
 
-    Each has ``loc`` (``prefix`` + the field's location), ``path`` (dotted, without the
-    prefix), ``msg``, ``type`` and, where a work limit of :data:`LIMITS` was exceeded,
-    ``limit`` (its name, also appended to the message).
+    ``errors`` is a ``ValidationError`` or its ``.errors()`` list (FastAPI's
+    ``RequestValidationError.errors()`` too). ``strip`` drops that many leading location
+    parts (e.g. FastAPI's ``"body"``) before matching scenario fields. Each dict has ``loc``
+    (``prefix`` + the location), ``path`` (dotted scenario path), ``msg``, ``type`` and,
+    where a work limit of :data:`LIMITS` was exceeded, ``limit`` (its name, also in ``msg``).
     """
+    if isinstance(errors, ValidationError):
+        errors = errors.errors(include_url=False, include_input=False)
     out = []
-    for err in exc.errors(include_url=False, include_input=False):
+    for err in errors:
         loc = tuple(err["loc"])
-        item = {"loc": [*prefix, *loc], "path": error_path(loc), "msg": err["msg"], "type": err["type"]}
-        limit = _LIMIT_BOUNDS.get((loc, err["type"])) or (err.get("ctx") or {}).get("limit")
-        if limit:
+        field = loc[strip:]
+        item = {"loc": [*prefix, *loc], "path": error_path(field), "msg": err["msg"], "type": err["type"]}
+        limit = _LIMIT_BOUNDS.get((field, err["type"])) or (err.get("ctx") or {}).get("limit")
+        if isinstance(limit, str) and limit in LIMITS:
             item["limit"] = limit
             if limit not in item["msg"]:
                 item["msg"] = f"{item['msg']} (work limit {limit} = {LIMITS[limit]:g})"

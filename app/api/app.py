@@ -1,0 +1,52 @@
+"""``create_api_app()``: the REST API alone (the dashboard server adds its pages to it)."""
+
+from __future__ import annotations
+
+import time
+
+from fastapi import FastAPI
+
+import idsice_core
+
+from app.settings import Settings
+
+from .errors import install_error_handlers
+from .router import api_router
+
+
+class ServerTimingMiddleware:
+    """Adds ``Server-Timing: app;dur=<ms>`` (time to the response's start) to every HTTP answer."""
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start = time.perf_counter()
+
+        async def timed_send(message):
+            if message["type"] == "http.response.start":
+                ms = (time.perf_counter() - start) * 1e3
+                message.setdefault("headers", [])
+                message["headers"] = [*message["headers"], (b"server-timing", f"app;dur={ms:.2f}".encode())]
+            await send(message)
+
+        await self.app(scope, receive, timed_send)
+
+
+def create_api_app(settings: Settings | None = None) -> FastAPI:
+    """The FastAPI application with the API at ``/api/v1`` and OpenAPI docs at ``/docs``."""
+    app = FastAPI(
+        title="IDSICE",
+        version=idsice_core.__version__,
+        summary="Mission design for the In-Drag Sail with Individually Controllable Elements (Qu, Xu, Luo 2019)",
+        docs_url="/docs",
+        openapi_url="/openapi.json",
+    )
+    app.state.settings = settings if settings is not None else Settings()
+    install_error_handlers(app)
+    app.include_router(api_router)
+    app.add_middleware(ServerTimingMiddleware)
+    return app

@@ -1,0 +1,56 @@
+"""Error answers of the API: every input or numerical problem is a 422 naming the field.
+
+Body of a 422: ``{"detail": [{"loc": [...], "path": "attitude.duration_s", "msg": "...",
+"type": "...", "limit": "attitude_duration_s_max"?}]}``. ``loc`` starts with where the value
+came from (``body``, ``query``, ``path``, or ``scenario`` for a stored scenario); ``path`` is
+the dotted scenario field. An :class:`~idsice_core.errors.IdsiceError` from the core (a
+numerical failure included) becomes a 422 with its message as the reason, never a 500.
+"""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+
+from idsice_core.errors import IdsiceError
+from idsice_core.scenario import describe_errors
+
+UNPROCESSABLE = 422
+
+
+def _loc_parts(path: str) -> list[str | int]:
+    return [int(p) if p.isdigit() else p for p in path.split(".") if p]
+
+
+def idsice_error_items(exc: IdsiceError, source: str) -> list[dict]:
+    """The 422 items of a core error; ``source`` is the loc's first part."""
+    path = exc.parameter or ""
+    return [{"loc": [source, *_loc_parts(path)], "path": path, "msg": str(exc), "type": type(exc).__name__}]
+
+
+def _source(request: Request) -> str:
+    """Where the scenario of this request came from: its body, or the store."""
+    return "body" if request.method in ("POST", "PUT", "PATCH") else "scenario"
+
+
+async def _request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+    items = describe_errors(exc.errors(), strip=1)
+    return JSONResponse({"detail": items}, status_code=UNPROCESSABLE)
+
+
+async def _validation(request: Request, exc: ValidationError) -> JSONResponse:
+    # A scenario validated inside a handler (e.g. a stored file): not a request field.
+    return JSONResponse({"detail": describe_errors(exc, prefix=("scenario",))}, status_code=UNPROCESSABLE)
+
+
+async def _idsice(request: Request, exc: IdsiceError) -> JSONResponse:
+    return JSONResponse({"detail": idsice_error_items(exc, _source(request))}, status_code=UNPROCESSABLE)
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Map request validation errors, scenario validation errors and IdsiceError to 422."""
+    app.add_exception_handler(RequestValidationError, _request_validation)
+    app.add_exception_handler(ValidationError, _validation)
+    app.add_exception_handler(IdsiceError, _idsice)

@@ -1,0 +1,63 @@
+"""Scenarios: the baseline, and the content-addressed store with CSV results."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, HTTPException, Path, Query, Response, status
+
+from idsice_core.evaluate import evaluate, series_csv
+from idsice_core.scenario import Scenario, baseline_scenario
+
+from app.store import ID_PATTERN, ScenarioNotFound
+
+from .deps import StoreDep
+from .models import ErrorOut, StoredOut
+
+router = APIRouter(prefix="/scenarios", tags=["scenarios"])
+
+ScenarioId = Annotated[str, Path(pattern=ID_PATTERN.pattern, description="SHA-256 of the canonical scenario JSON")]
+_ERRORS = {422: {"model": ErrorOut, "description": "invalid input; loc names the field"}}
+
+
+@router.get("/baseline", response_model=Scenario, response_model_by_alias=True)
+def get_baseline() -> Scenario:
+    """The paper's baseline scenario (Tables 1-3, F10.7 = F10.7a = 150, Ap = 4)."""
+    return baseline_scenario()
+
+
+@router.post("", response_model=StoredOut, status_code=status.HTTP_201_CREATED, responses=_ERRORS)
+def store_scenario(scenario: Scenario, store: StoreDep) -> dict:
+    """Validate and store a scenario; the id is the hash of its canonical content."""
+    scenario_id = store.save(scenario)
+    return {"id": scenario_id, "url": f"/api/v1/scenarios/{scenario_id}"}
+
+
+def _load(store, scenario_id: str) -> Scenario:
+    try:
+        return store.load(scenario_id)
+    except ScenarioNotFound:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no scenario with id {scenario_id}") from None
+
+
+@router.get("/{scenario_id}", response_model=Scenario, response_model_by_alias=True, responses=_ERRORS)
+def get_scenario(scenario_id: ScenarioId, store: StoreDep) -> Scenario:
+    """A stored scenario."""
+    return _load(store, scenario_id)
+
+
+@router.get(
+    "/{scenario_id}/results.csv", response_class=Response, responses={**_ERRORS, 200: {"content": {"text/csv": {}}}},
+)
+def get_results_csv(
+    scenario_id: ScenarioId,
+    store: StoreDep,
+    series: Annotated[Literal["attitude", "attitude_linear", "deorbit"], Query(description="which time series")] = "attitude",
+) -> Response:
+    """One time series of a stored scenario's results as CSV (computed now)."""
+    scenario = _load(store, scenario_id)
+    results = evaluate(scenario, parts=("deorbit",) if series == "deorbit" else ("attitude",))
+    return Response(
+        series_csv(results, series), media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="{scenario_id[:12]}-{series}.csv"'},
+    )

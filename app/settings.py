@@ -1,0 +1,30 @@
+"""Application settings: one ``Settings`` class, read from ``IDSICE_*`` environment variables.
+
+``IDSICE_STORE_DIR`` sets the scenario store's directory (default: a per-user data directory,
+e.g. ``~/.local/share/idsice/scenarios`` on Linux); ``IDSICE_HOST``, ``IDSICE_PORT`` and
+``IDSICE_VIEWER_PORT`` set where ``idsice serve`` listens.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import platformdirs
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+def default_store_dir() -> Path:
+    """Per-user data directory of IDSICE's scenario store."""
+    return platformdirs.user_data_path("idsice", appauthor=False) / "scenarios"
+
+
+class Settings(BaseSettings):
+    """Settings of the IDSICE server and CLI (environment prefix ``IDSICE_``)."""
+
+    model_config = SettingsConfigDict(env_prefix="IDSICE_", extra="ignore", frozen=True)
+
+    store_dir: Path = Field(default_factory=default_store_dir, description="directory of the scenario store")
+    host: str = Field("127.0.0.1", description="address of the HTTP server")
+    port: int = Field(8000, ge=0, le=65535, description="port of the HTTP server (dashboard + API)")
+    viewer_port: int = Field(8080, ge=0, le=65535, description="port of the viser 3D viewer")

@@ -1,0 +1,104 @@
+"""A directory of scenario files, addressed by the hash of their canonical content.
+
+``ScenarioStore(directory).save(scenario)`` writes ``<id>.json`` where the id is the SHA-256
+of the scenario's canonical JSON (:meth:`Scenario.content_id`): an identical scenario gives
+the same id and the same file. Writes are atomic (a temporary file in the same directory,
+fsync, then rename), so a reader never sees half a file. Ids are checked against
+``^[0-9a-f]{64}$`` before any path is formed, so no id can leave the directory.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from pathlib import Path
+
+from idsice_core.errors import IdsiceError
+from idsice_core.scenario import Scenario, load_scenario
+
+ID_PATTERN = re.compile(r"^[0-9a-f]{64}$")
+
+
+class ScenarioIdError(IdsiceError):
+    """An id that is not 64 lower-case hexadecimal characters."""
+
+
+class ScenarioNotFound(KeyError):
+    """No scenario with this id in the store."""
+
+
+def check_id(scenario_id: str) -> str:
+    """Return ``scenario_id`` if it is a valid content id, else raise ScenarioIdError."""
+    if not isinstance(scenario_id, str) or not ID_PATTERN.fullmatch(scenario_id):
+        raise ScenarioIdError(
+            f"scenario id must be 64 lower-case hexadecimal characters (a SHA-256), got {scenario_id!r}",
+            parameter="scenario_id",
+        )
+    return scenario_id
+
+
+class ScenarioStore:
+    """Content-addressed scenario files in ``directory`` (created on first write)."""
+
+    def __init__(self, directory: str | os.PathLike) -> None:
+        self.directory = Path(directory)
+
+    def path_of(self, scenario_id: str) -> Path:
+        """File of a (validated) id."""
+        return self.directory / f"{check_id(scenario_id)}.json"
+
+    def save(self, scenario: Scenario) -> str:
+        """Store ``scenario`` and return its id; saving an identical scenario again is a no-op."""
+        scenario_id = scenario.content_id()
+        target = self.path_of(scenario_id)
+        if target.exists():
+            return scenario_id
+        self.directory.mkdir(parents=True, exist_ok=True)
+        data = (scenario.to_json() + "\n").encode("utf-8")
+        fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".tmp-", suffix=".json")
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        self._fsync_directory()
+        return scenario_id
+
+    def load(self, scenario_id: str) -> Scenario:
+        """The stored scenario; raises ScenarioNotFound if absent."""
+        path = self.path_of(scenario_id)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ScenarioNotFound(scenario_id) from None
+        return load_scenario(text)
+
+    def __contains__(self, scenario_id: str) -> bool:
+        try:
+            return self.path_of(scenario_id).is_file()
+        except ScenarioIdError:
+            return False
+
+    def ids(self) -> list[str]:
+        """Ids of every stored scenario, sorted."""
+        if not self.directory.is_dir():
+            return []
+        return sorted(p.stem for p in self.directory.glob("*.json") if ID_PATTERN.fullmatch(p.stem))
+
+    def _fsync_directory(self) -> None:
+        """Make the rename durable (POSIX); a no-op where directories cannot be opened."""
+        try:
+            fd = os.open(self.directory, os.O_RDONLY)
+        except OSError:
+            return
+        try:
+            os.fsync(fd)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
