@@ -87,6 +87,18 @@ def normal_coefficient(x, s, tw_over_t, sigma_n):
     return ((a * x + b) * e + (c * (0.5 + x * x) + d * x) * p) / (s * s)
 
 
+def normal_coefficient_derivative(x, s, tw_over_t, sigma_n):
+    """dCn/dx, the analytic derivative of :func:`normal_coefficient`."""
+    x = np.asarray(x, float)
+    e = np.exp(-x * x)
+    p = 1.0 + erf(x)
+    a = (2.0 - sigma_n) / SQRT_PI
+    b = 0.5 * sigma_n * np.sqrt(tw_over_t)
+    c = 2.0 - sigma_n
+    d = 0.5 * sigma_n * np.sqrt(math.pi * tw_over_t)
+    return (a * e - 2.0 * x * (a * x + b) * e + (2.0 * c * x + d) * p + (c * (0.5 + x * x) + d * x) * 2.0 * e / SQRT_PI) / (s * s)
+
+
 def shear_function(x):
     """G(x) = e^-x^2/sqrt(pi) + x [1 + erf x]; pt = q (sigma_t/s) cos(alpha) G (Eq. 11). G' = 1 + erf x."""
     x = np.asarray(x, float)
@@ -160,16 +172,10 @@ def plate_coefficients(x, s, tw_over_t, surface: SurfaceModel):
     # One face: n_out = sign(x) n, incidence |x|; h = sign Cn(|x|), k = (st/s) G(|x|).
     sign = np.where(x >= 0.0, 1.0, -1.0)
     xa = np.abs(x)
-    xx = xa * xa
-    e = np.exp(-xx)
-    p = 1.0 + erf(xa)
-    a = c / SQRT_PI
-    b = 0.5 * sn * math.sqrt(tw_over_t)
-    quad = c * (0.5 + xx)
-    h = sign * ((a * xa + b) * e + (quad + d * xa) * p) * inv_s2
-    k = st / s * (e / SQRT_PI + xa * p)
-    dh = (a * e - 2.0 * xa * (a * xa + b) * e + (2.0 * c * xa + d) * p + (quad + d * xa) * 2.0 * e / SQRT_PI) * inv_s2
-    dk = st / s * p * sign
+    h = sign * normal_coefficient(xa, s, tw_over_t, sn)
+    k = st / s * shear_function(xa)
+    dh = normal_coefficient_derivative(xa, s, tw_over_t, sn)
+    dk = st / s * (1.0 + erf(xa)) * sign
     return h, k, dh, dk
 
 
