@@ -192,7 +192,7 @@ class MotorSpec(_Section):
     rated_power_W: float = Field(0.36, gt=0.0, le=100.0, description="rated power, W")
     rated_speed_rpm: float = Field(34.0, gt=0.0, le=10000.0, description="rated speed, rpm")
     rated_torque_mNm: float = Field(23.52, gt=0.0, le=10000.0, description="rated torque, mN m")
-    step_deg: float = Field(0.0, ge=0.0, le=90.0, description="step angle, deg; 0 = no quantisation")
+    step_deg: float = Field(0.0, ge=0.0, lt=90.0, description="step angle, deg; 0 = no quantisation")
 
 
 class FrameSpec(_Section):

@@ -1,0 +1,156 @@
+"""The evaluation entry point: scenario in, results out, checked against closed forms and the paper."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from idsice_core import evaluate as ev
+from idsice_core.errors import ConfigurationError, IdsiceError, NumericalError
+from idsice_core.scenario import Scenario, baseline_scenario, load_scenario
+
+
+@pytest.fixture(scope="module")
+def baseline_sizing():
+    return ev.evaluate_sizing(baseline_scenario())
+
+
+# --- sizing -----------------------------------------------------------------------------------
+def test_sizing_mass_and_area_are_the_papers(baseline_sizing):
+    assert baseline_sizing["total_mass_kg"] == pytest.approx(2.0, abs=1e-12)  # Table 3
+    assert baseline_sizing["sail_area_m2"] == 64.0  # Table 3 / section 5.2: 4 x 8 m x 2 m
+    assert baseline_sizing["sail_area_each_m2"] == 16.0
+
+
+def test_sizing_inertia_eq15_and_override(baseline_sizing):
+    a, l, w, n = 0.1, 8.0, 2.0, 4
+    m1, m2, m4 = 1.33, 0.0125, 0.57
+    s_sum = m2 * ((a + w) ** 2 + (a + 3 * w) ** 2)  # Eq. (15) with m3 = 0, k = 1, 2
+    jx = m1 * a * a / 6 + s_sum + n * m2 * l * l / 2 + m4 * (l * l + (a + n * w) ** 2) / 12
+    jy = m1 * a * a / 6 + n * m2 * l * l / 2 + m4 * l * l / 12
+    jz = m1 * a * a / 6 + s_sum + m4 * (a + n * w) ** 2 / 12
+    assert baseline_sizing["inertia_geometry_kgm2"] == pytest.approx([jx, jy, jz], rel=1e-12)
+    assert baseline_sizing["inertia_used_kgm2"] == [1.93, 1.55, 0.39]  # Table 1 override
+    no_override = baseline_scenario().model_copy(update={
+        "spacecraft": baseline_scenario().spacecraft.model_copy(update={"inertia_override_kgm2": None})})
+    assert ev.evaluate_sizing(no_override)["inertia_used_kgm2"] == pytest.approx([jx, jy, jz], rel=1e-12)
+
+
+def test_sizing_cd_face_on_matches_eq28_limit_and_paper(baseline_sizing):
+    flow = baseline_sizing["flow"]
+    s, tw_t = flow["speed_ratio"], flow["wall_to_gas_temperature"]
+    # sigma_n = 1 and s ~ 7: e^-s^2 and erfc(s) are < 1e-20, so Eq. (28) equals its limit
+    assert baseline_sizing["cd_face_on"] == pytest.approx(2.0 + 1.0 / s**2 + math.sqrt(math.pi * tw_t) / s, rel=1e-12)
+    assert baseline_sizing["cd_face_on"] == pytest.approx(2.2, abs=0.1)  # Fig. 8: the paper rounds to 2.2
+
+
+def test_sizing_max_yaw_torque_is_eq38(baseline_sizing):
+    flow = baseline_sizing["flow"]
+    q, s = flow["dynamic_pressure_Pa"], flow["speed_ratio"]
+    a, l, w = 0.1, 8.0, 2.0
+    pn = q * baseline_sizing["cd_face_on"]  # face-on normal pressure
+    pt = q / (s * math.sqrt(math.pi))  # edge-on shear per face, sigma_t = 1 (Eq. 11 at alpha = 0)
+    eq38 = w * l * (a + 2 * w) * (pn - 2 * pt)  # two faces: shear on both
+    assert baseline_sizing["max_yaw_torque_eq38_Nm"] == pytest.approx(eq38, rel=1e-9)
+    # the numerical maximum over the 2n angles reaches Eq. (38)'s configuration on yaw
+    assert baseline_sizing["max_torque_Nm"][2] == pytest.approx(eq38, rel=1e-6)
+    assert all(m > 0 for m in baseline_sizing["max_torque_Nm"])
+
+
+def test_sizing_frame_eqs_34_37(baseline_sizing):
+    f = baseline_sizing["frame"]
+    assert f["load_altitude_km"] == 330.0  # the Table 3 perigee
+    assert f["span_m"] == pytest.approx(0.1 + 4 * 2.0)
+    assert f["load_N_m"] == pytest.approx(f["design_pressure_Pa"] * 8.0 / 2.0, rel=1e-12)
+    assert f["allowable_deflection_m"] == pytest.approx(0.005 * f["span_m"], rel=1e-12)
+    assert f["min_moles"] == pytest.approx(max(f["min_moles_deflection"], f["min_moles_stress"], 0.0))
+    assert f["governing"] == "deflection" and f["ok"] is True and f["gas_moles"] == 10.0
+    # Eq. (34) with E1 = gamma n R T / V: deflection at n = min_moles is the allowed one
+    at_min = ev.evaluate_sizing(load_scenario({"frame": {"gas_moles": f["min_moles"]}}))["frame"]
+    assert at_min["deflection_m"] == pytest.approx(at_min["allowable_deflection_m"], rel=1e-9)
+    assert at_min["ok"] is True
+    below = ev.evaluate_sizing(load_scenario({"frame": {"gas_moles": 0.99 * f["min_moles"]}}))["frame"]
+    assert below["ok"] is False and below["min_moles"] == pytest.approx(f["min_moles"], rel=1e-12)
+
+
+def test_sizing_sail_scale_follows_eq38(baseline_sizing):
+    scaled = ev.evaluate_sizing(load_scenario({"spacecraft": {"sail_scale": 2.0}}))
+    assert scaled["sail_area_m2"] == pytest.approx(128.0)
+    root = math.sqrt(2.0)
+    ratio = 2.0 * (0.1 + 2 * 2.0 * root) / (0.1 + 2 * 2.0)  # w l (a + 2 w) with w, l times sqrt(2)
+    assert scaled["max_yaw_torque_eq38_Nm"] / baseline_sizing["max_yaw_torque_eq38_Nm"] == pytest.approx(ratio, rel=1e-9)
+
+
+def test_sizing_exponential_atmosphere_and_load_altitude():
+    exp = ev.evaluate_sizing(load_scenario({"environment": {"atmosphere": "exponential"}, "frame": {"load_altitude_km": 500}}))
+    msis = ev.evaluate_sizing(load_scenario({"frame": {"load_altitude_km": 500}}))
+    assert exp["frame"]["load_altitude_km"] == 500.0
+    # the same altitude for the attitude flow and the frame load: pn = q Cd
+    for r in (exp, msis):
+        assert r["frame"]["design_pressure_Pa"] == pytest.approx(r["flow"]["dynamic_pressure_Pa"] * r["cd_face_on"], rel=1e-12)
+    # Vallado's 500 km density (6.967e-13) vs NRLMSIS at F10.7 = 150 (4.03e-13, platform notes)
+    assert exp["flow"]["dynamic_pressure_Pa"] / msis["flow"]["dynamic_pressure_Pa"] == pytest.approx(6.967 / 4.03, rel=0.02)
+
+
+# --- errors -------------------------------------------------------------------------------------
+def test_core_errors_are_relabelled_with_the_scenario_path():
+    # model_construct skips validation, as a scenario built in code might: the core still refuses
+    broken = Scenario.model_construct(**{**dict(baseline_scenario()), "spacecraft":
+                                         baseline_scenario().spacecraft.model_construct(**{**dict(baseline_scenario().spacecraft), "sail_length_m": -1.0})})
+    with pytest.raises(ConfigurationError) as info:
+        ev.evaluate_sizing(broken)
+    assert info.value.parameter == "spacecraft.sail_length_m"
+
+
+def test_non_finite_results_raise_numerical_error():
+    with pytest.raises(NumericalError) as info:
+        ev._finite({"attitude": {"energy_J": float("nan")}})
+    assert info.value.parameter == "attitude"
+    assert ev._finite({"a": np.float64(1.5), "b": np.arange(3), "c": np.bool_(True), "d": None}) == {"a": 1.5, "b": [0, 1, 2], "c": True, "d": None}
+
+
+def test_unknown_part_is_refused():
+    with pytest.raises(IdsiceError) as info:
+        ev.evaluate(baseline_scenario(), parts=["sizing", "weather"])
+    assert info.value.parameter == "parts" and "weather" in str(info.value)
+
+
+def test_progress_reports_start_and_end_of_each_part():
+    calls = []
+    results = ev.evaluate(baseline_scenario(), parts=["sizing"], progress=lambda *a: calls.append(a))
+    assert list(results) == ["sizing"]
+    assert calls[0] == ("sizing", 1, 1, None) and calls[1][:3] == ("sizing", 1, 1) and calls[1][3] > 0
+
+
+# --- series helpers -------------------------------------------------------------------------------
+@given(n=st.integers(1, 20000), points=st.integers(2, 5000))
+def test_sample_indices(n, points):
+    idx = ev.sample_indices(n, points)
+    assert len(idx) <= min(n, points) and idx[0] == 0 and idx[-1] == n - 1
+    assert np.all(np.diff(idx) > 0)
+    if n <= points:
+        assert len(idx) == n
+
+
+def test_element_labels_follow_frames_numbering():
+    from idsice_core.frames import element_index
+
+    labels = ev.element_labels(4)
+    assert len(labels) == 8
+    for sail in range(4):
+        for element in (1, 2):
+            assert labels[element_index(sail, element, 4)] == f"s{sail}e{element}"
+
+
+def test_core_stays_free_of_web_libraries():
+    code = ("import sys, idsice_core.scenario, idsice_core.evaluate; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in {'fastapi', 'starlette', 'uvicorn', 'viser'}); "
+            "print(bad); sys.exit(1 if bad else 0)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
