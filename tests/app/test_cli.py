@@ -1,0 +1,148 @@
+"""The ``idsice`` CLI: baseline, validate, run, schema, reproduce, serve; exit codes 0 / 1 / 2."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import jsonschema
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api import create_api_app
+from app.cli import EXIT_FAILURE, EXIT_INVALID, EXIT_OK, build_parser, main
+from app.settings import Settings
+from idsice_core.scenario import baseline_scenario
+
+
+def run_cli(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def baseline_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cli") / "baseline.json"
+    assert main(["baseline", "--out", str(path)]) == EXIT_OK
+    return path
+
+
+@pytest.fixture(scope="module")
+def cli_run(baseline_file, tmp_path_factory):
+    """``idsice run baseline.json --out results.json --csv DIR``, run once for the module."""
+    out_dir = tmp_path_factory.mktemp("run")
+    import contextlib
+    import io
+
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["run", str(baseline_file), "--out", str(out_dir / "results.json"), "--csv", str(out_dir / "csv")])
+    return code, stdout.getvalue(), stderr.getvalue(), out_dir
+
+
+def test_baseline_prints_a_file_that_meets_the_exported_schema(capsys, tmp_path):
+    code, text, _ = run_cli(capsys, "baseline")
+    assert code == EXIT_OK
+    code, schema_text, _ = run_cli(capsys, "schema")
+    assert code == EXIT_OK
+    schema = json.loads(schema_text)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.validate(json.loads(text), schema)
+    assert json.loads(text) == baseline_scenario().to_json_dict()
+    (tmp_path / "schema.json").write_text(schema_text)
+    assert main(["schema", "--out", str(tmp_path / "s2.json")]) == EXIT_OK
+    assert json.loads((tmp_path / "s2.json").read_text()) == schema
+
+
+def test_validate_ok(capsys, baseline_file):
+    code, out, _ = run_cli(capsys, "validate", str(baseline_file))
+    assert code == EXIT_OK
+    assert baseline_scenario().content_id() in out
+
+
+@pytest.mark.parametrize("content, path", [
+    ({"attitude": {"duration_s": "long"}}, "attitude.duration_s"),  # wrong type
+    ({"orbit": {"inclination_deg": 400}}, "orbit.inclination_deg"),  # out of bounds
+    ({"deorbit": {"drag": 1}}, "deorbit.drag"),  # unknown field
+    ({"attitude": {"duration_s": 1e6}}, "attitude.duration_s"),  # work limit
+])
+def test_validate_invalid_exits_2_naming_the_field(capsys, tmp_path, content, path):
+    file = tmp_path / "bad.json"
+    file.write_text(json.dumps(content))
+    code, _, err = run_cli(capsys, "validate", str(file))
+    assert code == EXIT_INVALID
+    assert f"error: {path}:" in err
+    code, _, err = run_cli(capsys, "run", str(file))
+    assert code == EXIT_INVALID and f"error: {path}:" in err
+
+
+def test_validate_not_json_exits_2_and_missing_file_exits_1(capsys, tmp_path):
+    file = tmp_path / "broken.json"
+    file.write_text("{not json")
+    code, _, err = run_cli(capsys, "validate", str(file))
+    assert code == EXIT_INVALID and "Invalid JSON" in err
+    code, _, err = run_cli(capsys, "validate", str(tmp_path / "absent.json"))
+    assert code == EXIT_FAILURE and "absent.json" in err
+
+
+def test_run_matches_post_evaluate_number_for_number(cli_run, tmp_path):
+    code, _, _, out_dir = cli_run
+    assert code == EXIT_OK
+    from_cli = json.loads((out_dir / "results.json").read_text())
+    with TestClient(create_api_app(Settings(store_dir=tmp_path))) as client:
+        response = client.post("/api/v1/evaluate", json=baseline_scenario().to_json_dict())
+    assert response.status_code == 200
+    assert from_cli == response.json()  # exact equality of every float, list and flag
+
+
+def test_run_prints_a_summary_and_progress(cli_run):
+    code, out, err, _ = cli_run
+    assert code == EXIT_OK
+    for label in ("sizing", "total mass", "frame", "attitude", "settle (closed loop)", "deorbit", "re-entry", "lifetime", "25-year rule"):
+        assert label in out
+    for i, part in enumerate(("sizing", "attitude", "deorbit", "lifetime"), start=1):
+        assert f"[{i}/4] {part} ..." in err and f"[{i}/4] {part} done in" in err
+    results = json.loads((cli_run[3] / "results.json").read_text())
+    assert f"{results['sizing']['total_mass_kg']:.4g} kg" in out
+
+
+def test_run_writes_csv_series(cli_run):
+    _, _, _, out_dir = cli_run
+    results = json.loads((out_dir / "results.json").read_text())
+    with open(out_dir / "csv" / "attitude.csv") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0][:4] == ["t_s", "roll_deg", "pitch_deg", "yaw_deg"]
+    assert [float(r[0]) for r in rows[1:]] == results["attitude"]["series"]["t_s"]
+    assert [[float(v) for v in r[1:4]] for r in rows[1:]] == results["attitude"]["series"]["euler_deg"]
+    with open(out_dir / "csv" / "deorbit.csv") as handle:
+        rows = list(csv.reader(handle))
+    assert [float(r[4]) for r in rows[1:]] == results["deorbit"]["series"]["semi_major_axis_km"]
+    assert (out_dir / "csv" / "attitude_linear.csv").exists()
+
+
+def test_run_selected_parts(capsys, baseline_file, tmp_path):
+    code, out, err = run_cli(capsys, "run", str(baseline_file), "--parts", "sizing", "--quiet", "--out", str(tmp_path / "r.json"))
+    assert code == EXIT_OK and err == ""
+    assert list(json.loads((tmp_path / "r.json").read_text())) == ["sizing"]
+    assert "frame" in out and "attitude" not in out
+
+
+def test_reproduce_still_works(capsys):
+    code, out, _ = run_cli(capsys, "reproduce", "--json")
+    assert code == EXIT_OK
+    keys = [row["key"] for row in json.loads(out)["rows"]]
+    assert "frame_min_moles" in keys
+
+
+def test_serve_flags_and_defaults():
+    args = build_parser().parse_args(["serve"])
+    assert (args.host, args.port, args.viewer_port) == ("127.0.0.1", 8000, 8080)
+    args = build_parser().parse_args(["serve", "--host", "127.0.0.2", "--port", "9000", "--viewer-port", "9090"])
+    assert (args.host, args.port, args.viewer_port) == ("127.0.0.2", 9000, 9090)
+
+
+def test_unknown_subcommand_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["fly"])
+    assert info.value.code == 2
