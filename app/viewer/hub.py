@@ -16,7 +16,7 @@ import viser
 
 from idsice_core.geometry import Configuration
 
-from .scene import SatelliteScene, SceneFrame
+from .scene import SPACECRAFT_CAMERA, SatelliteScene, SceneFrame
 
 SESSION_PATH = re.compile(r"^/session/([A-Za-z0-9_-]{8,64})/?$")
 #: Sessions whose last frame is kept for clients that (re)connect later.
@@ -57,6 +57,9 @@ class ViewerHub:
         self._stamp = 0
         self._client_session: dict[int, str | None] = {}
         self._connected = threading.Condition(self._lock)
+        server.initial_camera.position = SPACECRAFT_CAMERA[0]
+        server.initial_camera.look_at = SPACECRAFT_CAMERA[1]
+        server.initial_camera.up_direction = (0.0, 0.0, 1.0)
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
 
@@ -66,10 +69,7 @@ class ViewerHub:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         session = session_of(websocket_path(self.server, client))
-        scene = SatelliteScene(client.scene, self._default.config, atomic=client.atomic)
-        client.camera.position = (16.0, -13.0, 7.0)
-        client.camera.look_at = (0.0, 0.0, 0.0)
-        client.camera.up_direction = (0.0, 0.0, 1.0)
+        scene = SatelliteScene(client.scene, self._default.config, atomic=client.atomic, camera=client.camera)
         with self._connected:
             self._client_session[client.client_id] = session
             if session is not None:

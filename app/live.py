@@ -1,0 +1,369 @@
+"""Live dashboard sessions: one per browser tab, each tied to its own 3D viewer.
+
+Routes (prefix ``/live``):
+
+``POST /live/sessions``
+    A new session: ``{session_id, viewer_port, viewer_path}``. The page opens the viewer
+    iframe on ``viewer_path`` so that its viser client joins this session only.
+``POST /live/sessions/{id}/update``
+    The fast path of a control change: ``{seq, scenario, view}`` in, the cheap results out
+    (sizing, the linear-LQR attitude response, the Cd profile of Fig. 8), and the session's
+    3D view redrawn. Parts whose inputs did not change are reused from the session's last
+    answer, so an LQR weight recomputes only the linear response.
+``POST /live/sessions/{id}/refine``
+    The slow parts for the same state: the closed-loop attitude run (Figs. 9-11, AC
+    playback), the de-orbit with its solar-activity spread (Fig. 12), the lifetime, and the
+    torque-authority curve (Fig. 14).
+``POST /live/sessions/{id}/frame``
+    Playback: redraw the 3D view at playback time ``t_s`` (no computation).
+
+Stale results: every request carries the page's sequence number ``seq`` (one per state
+change). A session remembers the newest seq it has seen; a request older than that answers
+``{"stale": true}`` without touching the view, and a refine that is overtaken stops between
+its parts. The page also drops any answer older than the one it shows.
+
+All numbers come from :mod:`idsice_core.evaluate` (the same path as the REST API); this
+module only orders, caches per session and routes them.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from fastapi import APIRouter, HTTPException, Request
+from pydantic import BaseModel, ConfigDict, Field
+
+from idsice_core import evaluate as ev
+from idsice_core.environment import cd_face_on_profile
+from idsice_core.errors import IdsiceError
+from idsice_core.scenario import Scenario
+
+from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
+
+#: Most live sessions kept at once; the least recently used is dropped beyond this.
+MAX_SESSIONS = 64
+#: Altitudes of the Fig. 8 Cd profile, km.
+FIG8_ALTITUDES_KM = np.linspace(150.0, 1000.0, 35)
+#: Sail-scale multipliers of the Fig. 14 curve (on the unscaled design).
+FIG14_SCALES = np.linspace(0.25, 2.0, 8)
+
+REFINE_PARTS = ("attitude", "deorbit", "lifetime", "authority")
+
+
+class ViewState(BaseModel):
+    """What the 3D view shows (not part of the scenario)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    mode: Literal["CS", "DEPLOY", "OF", "AC", "DO"] = "OF"
+    view: Literal["spacecraft", "orbit"] = "spacecraft"
+    exaggeration: float = Field(1.0, ge=1.0, le=1000.0, description="multiplies the drawn attitude angles in AC")
+    t_s: float = Field(0.0, ge=0.0, le=1e9, description="playback time, s")
+
+
+class UpdateIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    seq: int = Field(ge=0, description="the page's state sequence number")
+    scenario: Scenario
+    view: ViewState = ViewState()
+
+
+class RefineIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    seq: int = Field(ge=0)
+    scenario: Scenario
+    parts: list[Literal["attitude", "deorbit", "lifetime", "authority"]] = Field(default_factory=lambda: list(REFINE_PARTS))
+
+
+class FrameIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    seq: int = Field(ge=0, description="the page's playback-frame counter")
+    view: ViewState
+
+
+def _section_key(scenario: Scenario, *sections: str) -> str:
+    data = scenario.to_json_dict()
+    return json.dumps({s: data[s] for s in sections}, sort_keys=True)
+
+
+#: Scenario sections each live part depends on (a part is recomputed only when they change).
+SIZING_INPUTS = ("spacecraft", "surface", "environment", "attitude", "frame", "orbit")
+LINEAR_INPUTS = ("spacecraft", "surface", "environment", "attitude", "motor")
+FIG8_INPUTS = ("surface", "environment")
+REFINE_INPUTS = {
+    "attitude": LINEAR_INPUTS,
+    "deorbit": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
+    "lifetime": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
+}
+
+
+@dataclass
+class LiveSession:
+    """The state of one dashboard tab (its own lock: FastAPI runs handlers in threads)."""
+
+    session_id: str
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    latest_seq: int = -1
+    latest_frame_seq: int = -1
+    scenario: Scenario | None = None
+    view: ViewState = field(default_factory=ViewState)
+    attitude: AttitudePlayback | None = None
+    deorbit: DeorbitPlayback | None = None
+    memo: dict[str, tuple[str, dict]] = field(default_factory=dict)
+    last_used: float = field(default_factory=time.monotonic)
+
+    def admit(self, seq: int) -> bool:
+        """Record ``seq``; False if a newer state has already been seen (the request is stale)."""
+        with self.lock:
+            if seq < self.latest_seq:
+                return False
+            self.latest_seq = seq
+            self.last_used = time.monotonic()
+            return True
+
+    def current(self, seq: int) -> bool:
+        with self.lock:
+            return seq == self.latest_seq
+
+    def cached(self, part: str, key: str, compute) -> tuple[dict, bool]:
+        """The part's result for inputs ``key``: the remembered one, or ``compute()``. (result, reused)."""
+        with self.lock:
+            hit = self.memo.get(part)
+        if hit is not None and hit[0] == key:
+            return hit[1], True
+        result = compute()
+        with self.lock:
+            self.memo[part] = (key, result)
+        return result, False
+
+
+class LiveSessions:
+    """All live sessions of one server, and the viewer hub they draw into (None: no 3D view)."""
+
+    def __init__(self, hub=None, max_sessions: int = MAX_SESSIONS) -> None:
+        self.hub = hub
+        self._max = max_sessions
+        self._lock = threading.Lock()
+        self._sessions: OrderedDict[str, LiveSession] = OrderedDict()
+
+    def create(self) -> LiveSession:
+        session = LiveSession(secrets.token_urlsafe(12))
+        with self._lock:
+            self._sessions[session.session_id] = session
+            while len(self._sessions) > self._max:
+                self._sessions.popitem(last=False)
+        return session
+
+    def get(self, session_id: str) -> LiveSession:
+        with self._lock:
+            session = self._sessions.get(session_id)
+            if session is None:
+                raise HTTPException(status_code=404, detail=f"unknown live session {session_id!r}: create one with POST /live/sessions")
+            self._sessions.move_to_end(session_id)
+            return session
+
+    def draw(self, session: LiveSession) -> None:
+        """Redraw the session's viewers from its scenario, view state and recorded runs."""
+        if self.hub is None or session.scenario is None:
+            return
+        view = session.view
+        frame = frame_for(view.mode, ev.configuration(session.scenario), view.t_s, view=view.view, attitude=session.attitude,
+                          deorbit=session.deorbit, exaggeration=view.exaggeration,
+                          tube_radius_m=session.scenario.frame.tube_inner_radius_m + session.scenario.frame.wall_thickness_m)
+        self.hub.show(session.session_id, frame)
+
+
+router = APIRouter(prefix="/live", tags=["live dashboard"])
+
+
+def _sessions(request: Request) -> LiveSessions:
+    return request.app.state.live
+
+
+def _ms(start: float) -> float:
+    return round((time.perf_counter() - start) * 1e3, 3)
+
+
+def _playback(session: LiveSession) -> dict:
+    return {"duration_s": playback_duration_s(session.view.mode, session.view.view, session.attitude, session.deorbit)}
+
+
+@router.post("/sessions")
+def create_session(request: Request) -> dict:
+    """Start a live session for one browser tab."""
+    live = _sessions(request)
+    session = live.create()
+    port = live.hub.port if live.hub is not None else None
+    return {"session_id": session.session_id, "viewer_port": port, "viewer_path": f"/session/{session.session_id}",
+            "modes": list(MODES), "views": list(VIEWS)}
+
+
+def fig8_profile(scenario: Scenario) -> dict:
+    """Fig. 8: face-on Cd (Eq. 28) against altitude in the scenario's atmosphere."""
+    altitudes_m = FIG8_ALTITUDES_KM * 1e3
+    cd = cd_face_on_profile(altitudes_m, ev.surface_model(scenario), ev.space_weather(scenario),
+                            model=scenario.environment.atmosphere, time=ev.epoch(scenario))
+    return {"altitude_km": FIG8_ALTITUDES_KM.tolist(), "cd": np.asarray(cd, float).tolist()}
+
+
+def linear_attitude(scenario: Scenario) -> dict:
+    """The linear LQR response (the live settle time and the first Euler/torque curves)."""
+    from idsice_core.attitude import linear_response
+
+    case = ev.attitude_case(scenario)
+    response = linear_response(case)
+    return {
+        "linear_settle_s": response.settle_s,
+        "t_s": np.asarray(response.t_s).tolist(),
+        "euler_deg": np.degrees(response.euler_rad).tolist(),
+        "torque_Nm": np.asarray(response.torque_Nm).tolist(),
+    }
+
+
+@router.post("/sessions/{session_id}/update")
+def update(session_id: str, body: UpdateIn, request: Request) -> dict:
+    """Fast results for a control change, and the 3D view redrawn (see the module docstring)."""
+    start = time.perf_counter()
+    live = _sessions(request)
+    session = live.get(session_id)
+    if not session.admit(body.seq):
+        return {"seq": body.seq, "stale": True}
+    scenario = body.scenario
+    timings: dict[str, float] = {}
+    out: dict = {"seq": body.seq, "stale": False}
+    errors: dict[str, str] = {}
+    for part, inputs, compute in (
+        ("sizing", SIZING_INPUTS, lambda: ev.evaluate_sizing(scenario)),
+        ("attitude_linear", LINEAR_INPUTS, lambda: linear_attitude(scenario)),
+        ("fig8", FIG8_INPUTS, lambda: fig8_profile(scenario)),
+    ):
+        t0 = time.perf_counter()
+        try:
+            out[part], reused = session.cached(part, _section_key(scenario, *inputs), compute)
+        except (IdsiceError, ImportError) as exc:
+            errors[part] = _failure(part, exc)
+            reused = False
+        timings[part] = 0.0 if reused else _ms(t0)
+    out["errors"] = errors
+    with session.lock:
+        if body.seq != session.latest_seq:
+            return {"seq": body.seq, "stale": True}
+        geometry_changed = session.scenario is None or _section_key(session.scenario, "spacecraft", "frame") != _section_key(scenario, "spacecraft", "frame")
+        session.scenario, session.view = scenario, body.view
+        if geometry_changed:
+            session.attitude = None  # a recorded run of another design must not be played back on this one
+        t0 = time.perf_counter()
+        live.draw(session)
+        timings["view"] = _ms(t0)
+    out["playback"] = _playback(session)
+    out["scenario"] = scenario.to_json_dict()
+    out["server_ms"] = _ms(start)
+    out["timings_ms"] = timings
+    return out
+
+
+@router.post("/sessions/{session_id}/refine")
+def refine(session_id: str, body: RefineIn, request: Request) -> dict:
+    """Slow results for the state ``seq``; stops early (``stale``) once a newer state arrives."""
+    start = time.perf_counter()
+    live = _sessions(request)
+    session = live.get(session_id)
+    if not session.admit(body.seq):
+        return {"seq": body.seq, "stale": True}
+    scenario = body.scenario
+    out: dict = {"seq": body.seq, "stale": False}
+    timings: dict[str, float] = {}
+    errors: dict[str, str] = {}
+    for part in REFINE_PARTS:
+        if part not in body.parts:
+            continue
+        if not session.current(body.seq):
+            return {"seq": body.seq, "stale": True}
+        t0 = time.perf_counter()
+        try:
+            if part == "authority":
+                key = _section_key(scenario, "spacecraft", "surface", "environment", "attitude")
+                out[part], _ = session.cached(part, key, lambda: authority_curve(scenario))
+            else:
+                key = _section_key(scenario, *REFINE_INPUTS[part])
+                out[part], _ = session.cached(part, key, lambda p=part: ev.evaluate(scenario, [p])[p])
+        except (IdsiceError, ImportError) as exc:  # one part failing must not hide the others
+            errors[part] = _failure(part, exc)
+        timings[part] = _ms(t0)
+    with session.lock:
+        if body.seq != session.latest_seq:
+            return {"seq": body.seq, "stale": True}
+        if "attitude" in out:
+            session.attitude = attitude_playback(out["attitude"])
+        if "deorbit" in out:
+            session.deorbit = deorbit_playback(out["deorbit"])
+        session.scenario = scenario
+        live.draw(session)
+    out["errors"] = errors
+    out["playback"] = _playback(session)
+    out["server_ms"] = _ms(start)
+    out["timings_ms"] = timings
+    return out
+
+
+@router.post("/sessions/{session_id}/frame")
+def frame(session_id: str, body: FrameIn, request: Request) -> dict:
+    """Redraw the view at a playback time; older frames than the last one drawn are dropped."""
+    live = _sessions(request)
+    session = live.get(session_id)
+    with session.lock:
+        if body.seq < session.latest_frame_seq:
+            return {"seq": body.seq, "stale": True}
+        session.latest_frame_seq = body.seq
+        session.view = body.view
+        live.draw(session)
+        return {"seq": body.seq, "stale": False, "playback": _playback(session)}
+
+
+def _failure(part: str, exc: Exception) -> str:
+    """Why a part has no result: the core's message (naming the field), or a missing core model."""
+    if isinstance(exc, ImportError):
+        return f"{part}: the core model is not installed ({exc})"
+    return f"{getattr(exc, 'parameter', None) or part}: {exc}"
+
+
+def authority_curve(scenario: Scenario) -> dict:
+    """Fig. 14: maximum torque per axis and Eq. (38) against sail scale, for the unscaled design."""
+    from idsice_core import authority
+
+    base = scenario.model_copy(update={"spacecraft": scenario.spacecraft.model_copy(update={"sail_scale": 1.0})})
+    config = ev.configuration(base)
+    surface = ev.surface_model(scenario)
+    flow = ev.flow_at(scenario, 1e3 * scenario.attitude.altitude_km, surface)
+    scales = np.unique(np.append(FIG14_SCALES, scenario.spacecraft.sail_scale))
+    curve = authority.torque_vs_sail_scale(config, flow, surface, scales)
+    return {
+        "sail_scale": curve.scales.tolist(), "area_m2": curve.area_m2.tolist(),
+        "max_torque_Nm": curve.max_torque_Nm.tolist(), "eq38_Nm": curve.eq38_Nm.tolist(),
+        "current_scale": scenario.spacecraft.sail_scale,
+    }
+
+
+def attitude_playback(result: dict) -> AttitudePlayback:
+    series = result["series"]
+    return AttitudePlayback(np.asarray(series["t_s"], float), np.radians(series["euler_deg"]), np.radians(series["deltas_deg"]))
+
+
+def deorbit_playback(result: dict) -> DeorbitPlayback | None:
+    """The Earth-view track of a de-orbit result (positions from the core's series)."""
+    series = result["series"]
+    positions = series.get("position_m") or series.get("position_km")
+    if positions is None:
+        return None
+    scale = 1.0 if "position_m" in series else 1e3
+    return DeorbitPlayback(np.asarray(series["t_s"], float), np.asarray(positions, float) * scale)

@@ -1,0 +1,131 @@
+"""``idsice serve``: one process with the dashboard, the REST API and the viser 3D viewer.
+
+* uvicorn (main thread) serves the dashboard at ``/``, the API at ``/api/v1``, the docs at
+  ``/docs`` and the live-session routes at ``/live`` (:mod:`app.live`);
+* a :class:`viser.ViserServer` (its own daemon thread) serves the 3D view on
+  ``viewer_port``. The dashboard embeds it in an iframe, one viser client per tab.
+
+A busy port stops the server with a clear message (viser would otherwise move silently to
+the next port). The viser share button is off, and nothing here calls out to the internet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import socket
+import sys
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from app.api import create_api_app
+from app.live import LiveSessions
+from app.live import router as live_router
+from app.settings import Settings
+
+#: The dashboard's files (index.html, JS, CSS, vendored libraries).
+STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+
+EXIT_OK, EXIT_FAILURE = 0, 1
+
+
+def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
+    """The API app of :func:`app.api.create_api_app` plus the live routes and the dashboard.
+
+    viewer: an :class:`app.viewer.hub.ViewerHub` to draw the sessions' 3D views into; None
+    (e.g. under TestClient) still answers every route, without a 3D view.
+    """
+    app = create_api_app(settings)
+    app.state.live = LiveSessions(hub=viewer)
+    app.include_router(live_router)
+    # Mounted last: the API, docs and live routes above take precedence over the files.
+    app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
+    return app
+
+
+class PortInUseError(RuntimeError):
+    """A port the server needs is taken."""
+
+
+def check_port_free(host: str, port: int, what: str) -> None:
+    """Raise :class:`PortInUseError` (naming ``what`` and the flag to change it) if host:port is taken."""
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn does: TIME_WAIT is not "in use"
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise PortInUseError(f"{what} port {port} on {host} is already in use ({exc.strerror}); "
+                                 f"stop the other program or choose another port with --{what.replace(' ', '-')}-port") from exc
+
+
+class _HandshakeNoise(logging.Filter):
+    """Drops viser's harmless 'opening handshake failed' tracebacks (headless browsers, probes)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "opening handshake failed" not in record.getMessage()
+
+
+def start_viewer(host: str, viewer_port: int):
+    """Start the viser server on exactly ``host:viewer_port`` and its per-tab hub.
+
+    Raises :class:`PortInUseError` if the port is taken, including when viser would have
+    moved to another one.
+    """
+    import viser
+
+    from app.viewer.hub import ViewerHub, baseline_frame
+
+    check_port_free(host, viewer_port, "viewer")
+    for name in ("websockets.server", "websockets"):
+        logging.getLogger(name).addFilter(_HandshakeNoise())
+    server = viser.ViserServer(host=host, port=viewer_port, verbose=False)
+    if viewer_port and server.get_port() != viewer_port:
+        got = server.get_port()
+        server.stop()
+        raise PortInUseError(f"viewer port {viewer_port} on {host} was taken while starting (viser offered {got}); choose another with --viewer-port")
+    server.gui.configure_theme(show_share_button=False, show_logo=False, dark_mode=False)
+    server.gui.main_panel.minimize()  # every control lives in the dashboard, none in the viewer
+    return ViewerHub(server, baseline_frame())
+
+
+def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *, settings: Settings | None = None) -> int:
+    """Run the dashboard, API and 3D viewer until interrupted; returns the exit code.
+
+    A taken port gives a message on stderr and exit code 1.
+    """
+    import uvicorn
+
+    try:
+        check_port_free(host, port, "http")
+        hub = start_viewer(host, viewer_port)
+    except PortInUseError as exc:
+        print(f"error: {str(exc).replace('--http-port', '--port')}", file=sys.stderr)
+        return EXIT_FAILURE
+    try:
+        app = create_app(settings, viewer=hub)
+        print(f"IDSICE dashboard: http://{host}:{port}/   API: http://{host}:{port}/api/v1   3D viewer: port {hub.port}", flush=True)
+        config = uvicorn.Config(app, host=host, port=port, log_level="warning")
+        server = uvicorn.Server(config)
+        server.run()
+        return EXIT_OK if server.started else EXIT_FAILURE
+    finally:
+        hub.server.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m app.server [--host H] [--port P] [--viewer-port V]`` (same as ``idsice serve``)."""
+    defaults = Settings()
+    parser = argparse.ArgumentParser(prog="python -m app.server", description=__doc__.splitlines()[0])
+    parser.add_argument("--host", default=defaults.host)
+    parser.add_argument("--port", type=int, default=defaults.port)
+    parser.add_argument("--viewer-port", type=int, default=defaults.viewer_port)
+    args = parser.parse_args(argv)
+    return serve(args.host, args.port, args.viewer_port)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,524 @@
+/* IDSICE dashboard: one set of controls, results from the server, the 3D view in an iframe.
+ *
+ * The page computes no physics. Every control writes one field of the scenario (the state),
+ * and every change is sent to the server:
+ *   /live/sessions/{id}/update  fast results (sizing, linear LQR, Fig. 8) + 3D view redraw;
+ *   /live/sessions/{id}/refine  slow results (closed-loop attitude, de-orbit, lifetime, Fig. 14);
+ *   /live/sessions/{id}/frame   playback time of the 3D view.
+ * Stale answers: each state change gets a sequence number; an answer older than the one
+ * shown is dropped, and a refine answer is shown only for the current state.
+ */
+(() => {
+  "use strict";
+
+  // ---- controls: each one is a scenario field (the single source of truth) ----------------
+  const CONTROLS = [
+    { id: "sail_scale", label: "Sail scale (area ×)", path: ["spacecraft", "sail_scale"], min: 0.25, max: 4, step: 0.01 },
+    { id: "gas_moles", label: "Frame gas (mol)", path: ["frame", "gas_moles"], min: 0, max: 30, step: 0.01 },
+    { id: "q_angle", label: "LQR q_angle (log)", path: ["attitude", "lqr", "q_angle"], log: true, min: -4, max: 4, step: 0.01 },
+    { id: "q_rate", label: "LQR q_rate (log, left end = 0)", path: ["attitude", "lqr", "q_rate"], log: true, zeroAtMin: true, min: -3, max: 7, step: 0.01 },
+    { id: "r", label: "LQR r (log)", path: ["attitude", "lqr", "r"], log: true, min: 8, max: 16, step: 0.01 },
+    { id: "f107", label: "F10.7 = F10.7a (sfu)", path: ["environment", "f107"], also: [["environment", "f107a"]], min: 65, max: 300, step: 1 },
+  ];
+  const VIEW_DEFAULT = { mode: "OF", view: "spacecraft", exaggeration: 1, t_s: 0 };
+  const PLAY_SECONDS = 20; // 1× plays the whole run in this many seconds
+
+  const state = { scenario: null, view: { ...VIEW_DEFAULT } };
+  let session = null;
+  let seq = 0, shownSeq = -1;
+  let baseline = null;
+
+  const $ = (sel) => document.querySelector(sel);
+  const metric = (name) => document.querySelector(`[data-metric="${name}"]`);
+
+  function setStatus(text, isError = false) {
+    const el = $("#status");
+    el.textContent = text;
+    el.classList.toggle("error", isError);
+  }
+
+  function getPath(obj, path) { return path.reduce((o, k) => (o == null ? undefined : o[k]), obj); }
+  function setPath(obj, path, value) {
+    let o = obj;
+    for (const k of path.slice(0, -1)) o = o[k];
+    o[path[path.length - 1]] = value;
+  }
+  function round4(x) { return x === 0 ? 0 : Number(x.toPrecision(4)); }
+
+  // ---- HTTP -------------------------------------------------------------------------------
+  async function postJSON(url, body, signal) {
+    const res = await fetch(url, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body), signal });
+    const data = await res.json().catch(() => ({}));
+    if (!res.ok) {
+      const items = Array.isArray(data.detail) ? data.detail : [{ path: "", msg: String(data.detail || res.statusText) }];
+      const err = new Error(items.map((d) => `${d.path || (d.loc || []).join(".")}: ${d.msg}`).join("; "));
+      err.status = res.status;
+      throw err;
+    }
+    return data;
+  }
+
+  // ---- control widgets --------------------------------------------------------------------
+  function sliderToValue(c, pos) {
+    if (!c.log) return Number(pos);
+    if (c.zeroAtMin && Number(pos) <= c.min) return 0;
+    return round4(10 ** Number(pos));
+  }
+  function valueToSlider(c, value) {
+    if (!c.log) return value;
+    if (value <= 0) return c.min;
+    return Math.min(c.max, Math.max(c.min, Math.log10(value)));
+  }
+
+  function buildControls() {
+    const list = $("#control-list");
+    for (const c of CONTROLS) {
+      const div = document.createElement("div");
+      div.className = "control";
+      div.innerHTML = `<label for="ctl-${c.id}">${c.label}</label><div class="row">
+        <input id="ctl-${c.id}" data-testid="ctl-${c.id}" type="range" min="${c.min}" max="${c.max}" step="${c.step}">
+        <input id="num-${c.id}" data-testid="num-${c.id}" type="number" step="any" aria-label="${c.label} value"></div>`;
+      list.appendChild(div);
+      const slider = div.querySelector("input[type=range]");
+      const number = div.querySelector("input[type=number]");
+      slider.addEventListener("input", () => setControl(c, sliderToValue(c, slider.value)));
+      number.addEventListener("change", () => {
+        const v = Number(number.value);
+        if (Number.isFinite(v)) setControl(c, v);
+      });
+    }
+  }
+
+  function syncControls() {
+    for (const c of CONTROLS) {
+      const v = getPath(state.scenario, c.path);
+      const slider = $(`#ctl-${c.id}`), number = $(`#num-${c.id}`);
+      if (document.activeElement !== slider) slider.value = valueToSlider(c, v);
+      if (document.activeElement !== number) number.value = v;
+    }
+    $("#ctl-mode").value = state.view.mode;
+    $("#ctl-view").value = state.view.view;
+    $("#ctl-exaggeration").value = Math.log10(state.view.exaggeration);
+    $("#out-exaggeration").textContent = `×${round4(state.view.exaggeration)}`;
+  }
+
+  function setControl(c, value) {
+    setPath(state.scenario, c.path, value);
+    for (const p of c.also || []) setPath(state.scenario, p, value);
+    stateChanged({ refine: true });
+  }
+
+  // ---- state changes ----------------------------------------------------------------------
+  function stateChanged({ refine }) {
+    seq += 1;
+    syncControls();
+    updateShareLink();
+    requestUpdate();
+    if (refine) scheduleRefine();
+  }
+
+  let updateInFlight = false, updatePending = false;
+  async function requestUpdate() {
+    if (!session) return;
+    if (updateInFlight) { updatePending = true; return; }
+    updateInFlight = true;
+    const mySeq = seq;
+    try {
+      const r = await postJSON(`/live/sessions/${session.session_id}/update`, { seq: mySeq, scenario: state.scenario, view: state.view });
+      if (!r.stale && mySeq > shownSeq) {
+        shownSeq = mySeq;
+        renderUpdate(r);
+        setStatus(`updated in ${r.server_ms.toFixed(1)} ms (server)`);
+        document.body.dataset.shownSeq = String(mySeq);
+      }
+    } catch (e) {
+      setStatus(e.message, true);
+    } finally {
+      updateInFlight = false;
+      if (updatePending) { updatePending = false; requestUpdate(); }
+    }
+  }
+
+  let refineTimer = null, refineAbort = null;
+  function scheduleRefine() {
+    clearTimeout(refineTimer);
+    if (refineAbort) refineAbort.abort(); // the server drops it too: its seq is no longer the latest
+    for (const el of document.querySelectorAll("[data-refined]")) el.classList.add("pending");
+    document.body.dataset.refinedSeq = "";
+    refineTimer = setTimeout(doRefine, 250);
+  }
+  async function doRefine() {
+    if (!session) return;
+    const mySeq = seq;
+    refineAbort = new AbortController();
+    try {
+      const r = await postJSON(`/live/sessions/${session.session_id}/refine`, { seq: mySeq, scenario: state.scenario }, refineAbort.signal);
+      if (r.stale || mySeq !== seq) return; // overtaken: never shown
+      renderRefine(r);
+      document.body.dataset.refinedSeq = String(mySeq);
+      const errs = Object.values(r.errors || {});
+      setStatus(errs.length ? errs.join("; ") : `all results in ${(r.server_ms / 1000).toFixed(2)} s (server)`, errs.length > 0);
+    } catch (e) {
+      if (e.name !== "AbortError") setStatus(e.message, true);
+    }
+  }
+
+  // ---- metric cards -----------------------------------------------------------------------
+  const fmt = (x, d = 3) => (x == null ? "–" : Number(x).toPrecision(d));
+  const fmtVec = (v, d = 3) => (v == null ? "–" : v.map((x) => fmt(x, d)).join(", "));
+  function fmtDuration(s) {
+    if (s == null) return "none in the run";
+    if (s < 600) return `${s.toFixed(0)} s`;
+    if (s < 2 * 86400) return `${(s / 3600).toFixed(2)} h`;
+    return `${(s / 86400).toFixed(1)} d`;
+  }
+  function setMetric(name, text, { refined = false } = {}) {
+    const el = metric(name);
+    el.textContent = text;
+    if (refined) { el.dataset.refined = "1"; el.classList.remove("pending"); }
+  }
+
+  function renderUpdate(r) {
+    const s = r.sizing;
+    setMetric("inertia_geometry", fmtVec(s.inertia_geometry_kgm2));
+    setMetric("inertia_used", fmtVec(s.inertia_used_kgm2));
+    setMetric("sail_area", `${fmt(s.sail_area_m2, 4)} m²`);
+    setMetric("total_mass", `${fmt(s.total_mass_kg, 4)} kg`);
+    setMetric("cd_face_on", fmt(s.cd_face_on, 4));
+    setMetric("max_torque", fmtVec(s.max_torque_Nm));
+    const f = s.frame;
+    const badge = metric("frame_status");
+    badge.textContent = f.ok ? "PASS" : "FAIL";
+    badge.className = `badge ${f.ok ? "pass" : "fail"}`;
+    setMetric("frame_moles", `${fmt(f.gas_moles, 4)} / ${fmt(f.min_moles, 4)}`);
+    setMetric("frame_deflection", `${fmt(f.deflection_m * 1000, 3)} / ${fmt(f.allowable_deflection_m * 1000, 3)} mm`);
+    setMetric("frame_stress", `${fmt(f.stress_Pa / 1e6, 3)} / ${fmt(f.allowable_stress_Pa / 1e6, 3)} MPa`);
+    setMetric("frame_governing", f.governing);
+    const a = r.attitude_linear;
+    if (a) setMetric("settle_linear", a.linear_settle_s == null ? "not settled" : `${a.linear_settle_s.toFixed(1)} s`);
+    else setMetric("settle_linear", "unavailable");
+    linear = a || null;
+    fig8 = r.fig8;
+    drawAttitudePlots();
+    drawFig8();
+    setPlayback(r.playback);
+  }
+
+  let linear = null, closed = null, deorbit = null, fig8 = null, authority = null;
+  function renderRefine(r) {
+    if (r.attitude) {
+      const a = r.attitude;
+      closed = a;
+      setMetric("settle_closed", a.settle_s == null ? "not settled" : `${a.settle_s.toFixed(1)} s`, { refined: true });
+      setMetric("peak_torque", `${fmt(a.peak_torque_Nm)} N m`, { refined: true });
+      setMetric("energy", `${fmt(a.energy_J)} J`, { refined: true });
+      setMetric("torque_error", fmt(a.torque_error_rel), { refined: true });
+    }
+    if (r.deorbit) {
+      const d = r.deorbit;
+      deorbit = d;
+      setMetric("reentry", fmtDuration(d.reentry_s), { refined: true });
+      const sp = d.spread_reentry_s;
+      setMetric("spread", [sp.f107_70, sp.f107_150, sp.f107_250].map(fmtDuration).join(" / "), { refined: true });
+    }
+    if (r.lifetime) {
+      const l = r.lifetime;
+      setMetric("lifetime", l.days == null ? "beyond the run" : `${fmt(l.days, 4)} d (${l.method})`, { refined: true });
+      const yes = (b) => (b ? "yes" : "no");
+      setMetric("compliance", `${yes(l.compliance.rule_25y)} / ${yes(l.compliance.rule_5y)}`, { refined: true });
+    }
+    if (r.authority) authority = r.authority;
+    drawAttitudePlots();
+    drawFig12();
+    drawFig14();
+    setPlayback(r.playback);
+  }
+
+  // ---- plots (uPlot) with CSV / PNG export ------------------------------------------------
+  const COLORS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"];
+  const plots = {};
+  function plotBox(key, title, file) {
+    const div = document.createElement("div");
+    div.className = "plot";
+    div.id = `plot-${key}`;
+    div.dataset.testid = `plot-${key}`;
+    div.innerHTML = `<header><h3>${title}</h3><span><button type="button" data-export="csv">CSV</button>
+      <button type="button" data-export="png">PNG</button></span></header><div class="canvas"></div>`;
+    $("#plots").appendChild(div);
+    div.querySelector('[data-export="csv"]').addEventListener("click", () => exportCSV(key, file));
+    div.querySelector('[data-export="png"]').addEventListener("click", () => exportPNG(key, file, title));
+    plots[key] = { div, title, chart: null, data: null, labels: null };
+  }
+
+  function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null } = {}) {
+    const p = plots[key];
+    p.data = data;
+    p.labels = [xLabel, ...labels];
+    p.div.dataset.points = String(data[0].length);
+    p.div.dataset.version = String((Number(p.div.dataset.version) || 0) + 1);
+    const width = Math.max(260, p.div.clientWidth - 12);
+    const series = [{ label: xLabel }, ...labels.map((l, i) => ({
+      label: l, stroke: COLORS[i % COLORS.length], width: 1.5, spanGaps: true,
+      dash: dashedFrom != null && i >= dashedFrom ? [6, 4] : undefined,
+      points: { show: false },
+    }))];
+    const opts = {
+      width, height: 220, series,
+      scales: { x: { time: false } },
+      axes: [{ label: xLabel, size: 40 }, { label: yLabel, size: 60 }],
+      legend: { live: false },
+    };
+    if (p.chart) p.chart.destroy();
+    p.chart = new uPlot(opts, data, p.div.querySelector(".canvas"));
+  }
+
+  function column(rows, j) { return rows.map((r) => r[j]); }
+
+  function drawAttitudePlots() {
+    const lin = linear, cl = closed;
+    if (!lin && !cl) return;
+    const axes = ["roll", "pitch", "yaw"];
+    // Fig. 9: Euler angles (closed loop solid, linear model dashed).
+    {
+      const parts = [], labels = [];
+      if (cl) { parts.push([cl.series.t_s, ...axes.map((_, j) => column(cl.series.euler_deg, j))]); labels.push(...axes.map((a) => `${a} (closed loop)`)); }
+      if (lin) { parts.push([lin.t_s, ...axes.map((_, j) => column(lin.euler_deg, j))]); labels.push(...axes.map((a) => `${a} (linear)`)); }
+      draw("fig9", "t (s)", "angle (deg)", labels, parts.length > 1 ? uPlot.join(parts) : parts[0], { dashedFrom: cl ? 3 : lin ? 0 : null });
+    }
+    // Fig. 10: commanded and realised torque.
+    {
+      const parts = [], labels = [];
+      if (cl) {
+        parts.push([cl.series.t_s, ...[0, 1, 2].map((j) => column(cl.series.torque_cmd_Nm, j)), ...[0, 1, 2].map((j) => column(cl.series.torque_real_Nm, j))]);
+        labels.push(...["x", "y", "z"].map((a) => `M${a} commanded`), ...["x", "y", "z"].map((a) => `M${a} realised`));
+      } else if (lin) {
+        parts.push([lin.t_s, ...[0, 1, 2].map((j) => column(lin.torque_Nm, j))]);
+        labels.push(...["x", "y", "z"].map((a) => `M${a} (linear)`));
+      }
+      if (parts.length) draw("fig10", "t (s)", "torque (N m)", labels, parts[0], { dashedFrom: cl ? 3 : null });
+    }
+    // Fig. 11: element angles.
+    if (cl) {
+      const n = cl.series.deltas_deg[0].length;
+      const labels = cl.series.element_labels || Array.from({ length: n }, (_, k) => `element ${k}`);
+      draw("fig11", "t (s)", "element angle (deg)", labels, [cl.series.t_s, ...labels.map((_, j) => column(cl.series.deltas_deg, j))]);
+    }
+  }
+
+  function drawFig8() {
+    if (!fig8) return;
+    draw("fig8", "altitude (km)", "Cd face-on", ["Cd (Eq. 28)"], [fig8.altitude_km, fig8.cd]);
+  }
+
+  function drawFig12() {
+    if (!deorbit) return;
+    const s = deorbit.series;
+    const hours = s.t_s.map((t) => t / 3600);
+    draw("fig12", "t (h)", "km", ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
+      [hours, s.semi_major_axis_km.map((a) => a - 6378.137), s.altitude_km, s.perigee_alt_km, s.apogee_alt_km]);
+  }
+
+  function drawFig14() {
+    if (!authority) return;
+    const a = authority;
+    draw("fig14", "total sail area (m²)", "max torque (N m)", ["Mx max", "My max", "Mz max", "Eq. 38 (yaw)"],
+      [a.area_m2, column(a.max_torque_Nm, 0), column(a.max_torque_Nm, 1), column(a.max_torque_Nm, 2), a.eq38_Nm], { dashedFrom: 3 });
+  }
+
+  function download(name, blob) {
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(blob);
+    a.download = name;
+    document.body.appendChild(a);
+    a.click();
+    setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 0);
+  }
+
+  function plotCSV(key) {
+    const p = plots[key];
+    if (!p.data) return null;
+    const esc = (s) => `"${String(s).replace(/"/g, '""')}"`;
+    const lines = [p.labels.map(esc).join(",")];
+    for (let i = 0; i < p.data[0].length; i++) lines.push(p.data.map((col) => (col[i] == null ? "" : col[i])).join(","));
+    return lines.join("\n") + "\n";
+  }
+  function exportCSV(key, file) {
+    const text = plotCSV(key);
+    if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv" }));
+  }
+  function exportPNG(key, file, title) {
+    const p = plots[key];
+    if (!p.chart) return;
+    const src = p.chart.ctx.canvas;
+    const out = document.createElement("canvas");
+    out.width = src.width; out.height = src.height + 30;
+    const ctx = out.getContext("2d");
+    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, out.width, out.height);
+    ctx.fillStyle = "#1d2330"; ctx.font = "16px sans-serif"; ctx.fillText(title, 10, 20);
+    ctx.drawImage(src, 0, 30);
+    out.toBlob((blob) => download(`${file}.png`, blob), "image/png");
+  }
+
+  // ---- playback ---------------------------------------------------------------------------
+  let duration = 0, playing = false, lastTick = null, frameSeq = 0, frameInFlight = false, frameDirty = false;
+  function setPlayback(pb) {
+    duration = pb ? pb.duration_s : 0;
+    const slider = $("#ctl-time");
+    slider.max = String(Math.max(duration, 1e-6));
+    slider.disabled = duration <= 0;
+    $("#btn-play").disabled = duration <= 0;
+    if (state.view.t_s > duration) state.view.t_s = duration;
+    showTime();
+  }
+  function showTime() {
+    $("#ctl-time").value = String(state.view.t_s);
+    const t = state.view.t_s;
+    $("#out-time").textContent = duration <= 0 ? "still" : t < 7200 ? `t = ${t.toFixed(0)} s` : `t = ${(t / 3600).toFixed(2)} h`;
+  }
+  async function sendFrame() {
+    if (!session) return;
+    if (frameInFlight) { frameDirty = true; return; }
+    frameInFlight = true;
+    try {
+      frameSeq += 1;
+      await postJSON(`/live/sessions/${session.session_id}/frame`, { seq: frameSeq, view: state.view });
+    } catch (e) {
+      setStatus(e.message, true);
+    } finally {
+      frameInFlight = false;
+      if (frameDirty) { frameDirty = false; sendFrame(); }
+    }
+  }
+  function tick(now) {
+    if (playing && lastTick != null && duration > 0) {
+      const speed = Number($("#ctl-speed").value);
+      state.view.t_s = Math.min(duration, state.view.t_s + ((now - lastTick) / 1000) * speed * (duration / PLAY_SECONDS));
+      if (state.view.t_s >= duration) setPlaying(false);
+      showTime();
+      sendFrame();
+    }
+    lastTick = now;
+    requestAnimationFrame(tick);
+  }
+  function setPlaying(on) {
+    playing = on && duration > 0;
+    if (playing && state.view.t_s >= duration) state.view.t_s = 0;
+    $("#btn-play").textContent = playing ? "Pause" : "Play";
+  }
+
+  // ---- share link, files, reset -----------------------------------------------------------
+  function b64urlEncode(text) {
+    const bytes = new TextEncoder().encode(text);
+    let bin = "";
+    for (const b of bytes) bin += String.fromCharCode(b);
+    return btoa(bin).replace(/\+/g, "-").replace(/\//g, "_").replace(/=+$/, "");
+  }
+  function b64urlDecode(text) {
+    const bin = atob(text.replace(/-/g, "+").replace(/_/g, "/"));
+    return new TextDecoder().decode(Uint8Array.from(bin, (c) => c.charCodeAt(0)));
+  }
+  function shareURL() {
+    const payload = b64urlEncode(JSON.stringify({ scenario: state.scenario, view: state.view }));
+    return `${location.origin}${location.pathname}#state=${payload}`;
+  }
+  function updateShareLink() { $("#share-url").value = shareURL(); }
+  function stateFromHash() {
+    const m = /#state=([A-Za-z0-9_-]+)/.exec(location.hash);
+    if (!m) return null;
+    try { return JSON.parse(b64urlDecode(m[1])); } catch (e) { setStatus("the share link is damaged; showing the baseline", true); return null; }
+  }
+
+  async function applyScenario(candidate, view) {
+    // Validate on the server first: a bad file changes nothing and names the field at fault.
+    const previous = { scenario: state.scenario, view: state.view };
+    state.scenario = candidate;
+    if (view) state.view = { ...VIEW_DEFAULT, ...view };
+    seq += 1;
+    const mySeq = seq;
+    try {
+      const r = await postJSON(`/live/sessions/${session.session_id}/update`, { seq: mySeq, scenario: candidate, view: state.view });
+      state.scenario = r.scenario; // every field present, as validated
+      if (!r.stale && mySeq > shownSeq) { shownSeq = mySeq; renderUpdate(r); document.body.dataset.shownSeq = String(mySeq); }
+      syncControls();
+      updateShareLink();
+      scheduleRefine();
+      setStatus("computing the slow results…");
+      return true;
+    } catch (e) {
+      state.scenario = previous.scenario;
+      state.view = previous.view;
+      setStatus(`scenario rejected: ${e.message}`, true);
+      return false;
+    }
+  }
+
+  function wireButtons() {
+    $("#btn-reset").addEventListener("click", () => applyScenario(structuredClone(baseline), VIEW_DEFAULT));
+    $("#btn-download").addEventListener("click", () => {
+      const name = (state.scenario.name || "idsice-scenario").replace(/[^A-Za-z0-9_.-]+/g, "-").slice(0, 60) || "idsice-scenario";
+      download(`${name}.json`, new Blob([JSON.stringify(state.scenario, null, 2) + "\n"], { type: "application/json" }));
+    });
+    $("#file-upload").addEventListener("change", async (ev) => {
+      const file = ev.target.files[0];
+      if (!file) return;
+      let data;
+      try { data = JSON.parse(await file.text()); } catch (e) { setStatus(`${file.name} is not JSON: ${e.message}`, true); return; }
+      if (await applyScenario(data)) setStatus(`loaded ${file.name}`);
+      ev.target.value = "";
+    });
+    $("#btn-share").addEventListener("click", async () => {
+      updateShareLink();
+      $("#share-url").select();
+      try { await navigator.clipboard.writeText($("#share-url").value); setStatus("share link copied"); } catch (e) { setStatus("share link selected: copy it with Ctrl+C"); }
+    });
+    $("#ctl-mode").addEventListener("change", (ev) => { state.view.mode = ev.target.value; state.view.t_s = 0; setPlaying(false); stateChanged({ refine: false }); });
+    $("#ctl-view").addEventListener("change", (ev) => { state.view.view = ev.target.value; state.view.t_s = 0; setPlaying(false); stateChanged({ refine: false }); });
+    $("#ctl-exaggeration").addEventListener("input", (ev) => {
+      state.view.exaggeration = round4(10 ** Number(ev.target.value));
+      $("#out-exaggeration").textContent = `×${state.view.exaggeration}`;
+      updateShareLink();
+      sendFrame();
+    });
+    $("#ctl-time").addEventListener("input", (ev) => { state.view.t_s = Number(ev.target.value); setPlaying(false); showTime(); updateShareLink(); sendFrame(); });
+    $("#btn-play").addEventListener("click", () => { setPlaying(!playing); if (!playing) updateShareLink(); });
+  }
+
+  // ---- start ------------------------------------------------------------------------------
+  async function start() {
+    buildControls();
+    plotBox("fig9", "Euler angles (Fig. 9)", "fig9-euler-angles");
+    plotBox("fig10", "Commanded and realised torque (Fig. 10)", "fig10-torque");
+    plotBox("fig11", "Element angles (Fig. 11)", "fig11-element-angles");
+    plotBox("fig12", "Semi-major axis and altitude (Fig. 12)", "fig12-deorbit");
+    plotBox("fig8", "Cd against altitude (Fig. 8)", "fig8-cd-altitude");
+    plotBox("fig14", "Maximum torque against sail scale (Fig. 14)", "fig14-torque-scale");
+    wireButtons();
+    try {
+      const [base, sess] = await Promise.all([
+        fetch("/api/v1/scenarios/baseline").then((r) => { if (!r.ok) throw new Error(`baseline: HTTP ${r.status}`); return r.json(); }),
+        postJSON("/live/sessions", {}),
+      ]);
+      baseline = base.scenario || base;
+      session = sess;
+    } catch (e) {
+      setStatus(`cannot reach the IDSICE server: ${e.message}`, true);
+      return;
+    }
+    document.body.dataset.session = session.session_id;
+    if (session.viewer_port) {
+      const host = location.hostname;
+      const ws = `ws://${host}:${session.viewer_port}${session.viewer_path}`;
+      $("#viewer").src = `http://${host}:${session.viewer_port}/?websocket=${encodeURIComponent(ws)}`;
+    } else {
+      $("#viewer-pane").textContent = "No 3D viewer on this server.";
+    }
+    const shared = stateFromHash();
+    const ok = shared ? await applyScenario(shared.scenario, shared.view) : false;
+    if (!ok) await applyScenario(structuredClone(baseline), VIEW_DEFAULT);
+    document.body.dataset.ready = "1";
+    requestAnimationFrame(tick);
+  }
+
+  window.idsice = { state: () => structuredClone(state), plotCSV, shareURL };
+  start();
+})();
