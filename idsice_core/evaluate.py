@@ -90,6 +90,19 @@ def space_weather(scenario: Scenario) -> SpaceWeather:
         return SpaceWeather(f107=env.f107, f107a=env.f107a, ap=env.ap)
 
 
+def orbit_space_weather(scenario: Scenario):
+    """Space weather of the de-orbit and lifetime: the solar cycle if given, else the constant indices."""
+    from .solar import SolarCycle
+
+    env = scenario.environment
+    cycle = env.solar_cycle
+    if cycle is None:
+        return space_weather(scenario)
+    with _at("environment.solar_cycle", {"phase_rad": "phase_deg", "ap": "environment.ap"}):
+        return SolarCycle(f107_min=cycle.f107_min, f107_max=cycle.f107_max, period_days=cycle.period_days,
+                          phase_rad=math.radians(cycle.phase_deg), ap=env.ap)
+
+
 def epoch(scenario: Scenario) -> np.datetime64:
     """The scenario epoch as a UTC ``datetime64[ns]``."""
     utc = scenario.environment.epoch
@@ -195,7 +208,7 @@ def attitude_case(scenario: Scenario):
         motor = Motor(rated_power_W=m.rated_power_W, rated_speed_rpm=m.rated_speed_rpm, rated_torque_mNm=m.rated_torque_mNm, step_deg=m.step_deg)
     failed = []
     for i, item in enumerate(att.failed_elements):
-        with _at(f"attitude.failed_elements.{i}", {"stuck_rad": "stuck_deg"}):
+        with _at(f"attitude.failed_elements.{i}", {"stuck_rad": "stuck_deg", "failed.sail": "sail", "failed.element": "element"}):
             failed.append(StuckElement(sail=item.sail, element=item.element, stuck_rad=math.radians(item.stuck_deg)))
     with _at("attitude", {"initial_euler_rad": "initial_euler_deg", "initial_rates_rad_s": "initial_rates_deg_s",
                           "altitude_m": "altitude_km", "inertia_kgm2": "spacecraft.inertia_override_kgm2"}):
@@ -287,7 +300,7 @@ def deorbit_case(scenario: Scenario, *, max_duration_s: float | None = None):
                          "max_duration_s": "max_days"}):
         return DeorbitCase(
             elements=orbit_elements(scenario), mass_kg=mass, area_m2=area, cd=cd,
-            space_weather=space_weather(scenario), epoch=epoch(scenario), atmosphere=scenario.environment.atmosphere,
+            space_weather=orbit_space_weather(scenario), epoch=epoch(scenario), atmosphere=scenario.environment.atmosphere,
             end_alt_m=1e3 * d.end_alt_km, max_duration_s=d.max_days * SECONDS_PER_DAY if max_duration_s is None else max_duration_s,
         )
 

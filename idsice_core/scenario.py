@@ -101,8 +101,27 @@ class SurfaceSpec(_Section):
     faces: Literal["two", "one"] = Field("two", description='"two": both faces of the thin sail; "one": windward only (the paper)')
 
 
+class SolarCycleSpec(_Section):
+    """Sinusoidal solar cycle for the orbit and lifetime models (idsice_core.solar.SolarCycle)."""
+
+    f107_min: float = Field(70.0, ge=0.0, le=400.0, description="F10.7 at solar minimum, sfu")
+    f107_max: float = Field(200.0, ge=0.0, le=400.0, description="F10.7 at solar maximum, sfu")
+    period_days: float = Field(11.0 * 365.25, ge=365.0, le=20000.0, description="cycle length, days")
+    phase_deg: float = Field(0.0, ge=0.0, le=360.0, description="phase at the epoch, deg: 0 at minimum, 180 at maximum")
+
+    @model_validator(mode="after")
+    def _max_above_min(self) -> "SolarCycleSpec":
+        if self.f107_max < self.f107_min:
+            raise _cross_error(("f107_max",), f"f107_max ({self.f107_max:g}) must not be below f107_min ({self.f107_min:g})", self.f107_max)
+        return self
+
+
 class EnvironmentSpec(_Section):
-    """Atmosphere model and space weather (NRLMSIS always gets the indices explicitly)."""
+    """Atmosphere model and space weather (NRLMSIS always gets the indices explicitly).
+
+    f107, f107a and ap set the attitude and frame flows; the de-orbit and lifetime use them
+    too unless ``solar_cycle`` is given (then F10.7 follows the cycle, with Ap = ap).
+    """
 
     atmosphere: Literal["nrlmsis2.1", "exponential"] = "nrlmsis2.1"
     f107: float = Field(150.0, ge=0.0, le=400.0, description="daily F10.7 of the previous day, sfu")
@@ -111,6 +130,7 @@ class EnvironmentSpec(_Section):
     epoch: datetime = Field(_EPOCH_DEFAULT, description="ISO 8601 UTC, e.g. 2019-01-01T00:00:00Z (1950-2100)")
     latitude_deg: float = Field(0.0, ge=-90.0, le=90.0, description="geodetic latitude of the attitude-model atmosphere, deg")
     longitude_deg: float = Field(0.0, ge=-180.0, le=360.0, description="longitude of the attitude-model atmosphere, deg")
+    solar_cycle: SolarCycleSpec | None = Field(None, description="null = constant indices for the orbit and lifetime too")
 
     @field_validator("epoch")
     @classmethod

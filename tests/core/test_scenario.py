@@ -151,7 +151,7 @@ def test_every_numeric_field_is_bounded():
 
 
 # Dimensionless or counted quantities; every other numeric field carries its unit in its name.
-DIMENSIONLESS = {"sail_count", "sail_scale", "sigma_n", "sigma_t", "f107", "f107a", "ap", "q_angle", "q_rate", "r",
+DIMENSIONLESS = {"sail_count", "sail_scale", "sigma_n", "sigma_t", "f107", "f107a", "ap", "f107_min", "f107_max", "q_angle", "q_rate", "r",
                  "sail", "element", "series_points", "deflection_ratio", "gas_gamma", "gas_moles", "cd"}
 UNIT = re.compile(r"_(m|kg|km|deg|s|K|Pa|W|rpm|mNm|m2|kgm2|deg_s|days)(\[\])*$")
 
@@ -208,6 +208,8 @@ def test_nan_is_rejected():
 
 def test_cross_field_checks_name_the_field():
     assert paths_of({"orbit": {"apogee_alt_km": 300}}) == ["orbit.apogee_alt_km"]  # below the 330 km perigee
+    cycle = {"f107_min": 200, "f107_max": 100}
+    assert paths_of({"environment": {"solar_cycle": cycle}}) == ["environment.solar_cycle.f107_max"]
     errors = errors_of({"spacecraft": {"sail_count": 2}, "attitude": {"failed_elements": [{"sail": 3, "element": 1, "stuck_deg": 0}]}})
     assert [e["path"] for e in errors] == ["attitude.failed_elements.0.sail"]
     assert "sail_count = 2" in errors[0]["msg"]
