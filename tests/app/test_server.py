@@ -1,0 +1,174 @@
+"""The dashboard server: static files, live sessions (with sequence numbers), ports.
+
+Real FastAPI TestClient, real core, real viser server; no browser here (see tests/browser/).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import socket
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.server import STATIC_DIR, EXIT_FAILURE, PortInUseError, check_port_free, create_app, serve, start_viewer
+from idsice_core import evaluate as ev
+from idsice_core.frame import frame_check
+from idsice_core.scenario import baseline_scenario
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app()) as c:
+        yield c
+
+
+@pytest.fixture()
+def baseline_json():
+    return baseline_scenario().to_json_dict()
+
+
+def _session(client) -> str:
+    r = client.post("/live/sessions")
+    assert r.status_code == 200
+    return r.json()["session_id"]
+
+
+class _Assets(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.urls = []
+
+    def handle_starttag(self, tag, attrs):
+        for key, value in attrs:
+            if key in ("src", "href") and value and not value.startswith("data:"):
+                self.urls.append(value)
+
+
+def test_dashboard_and_assets_are_served_locally(client):
+    page = client.get("/")
+    assert page.status_code == 200 and "<title>IDSICE mission design</title>" in page.text
+    parser = _Assets()
+    parser.feed(page.text)
+    assert set(parser.urls) == {"vendor/uplot/uPlot.min.css", "dashboard.css", "vendor/uplot/uPlot.iife.min.js", "dashboard.js"}
+    for url in parser.urls:
+        assert client.get(f"/{url}").status_code == 200, url
+    assert (STATIC_DIR / "vendor" / "uplot" / "LICENSE").read_text().startswith("The MIT License")
+    # No asset of ours names a host: everything the page loads comes from this server.
+    for path in [STATIC_DIR / "index.html", STATIC_DIR / "dashboard.js", STATIC_DIR / "dashboard.css"]:
+        assert not re.search(r"https?://(?!\$\{)", path.read_text()), path.name
+    assert client.get("/api/v1/health").status_code == 200
+    assert client.get("/docs").status_code == 200
+
+
+def test_update_returns_the_core_numbers(client, baseline_json):
+    sid = _session(client)
+    r = client.post(f"/live/sessions/{sid}/update", json={"seq": 1, "scenario": baseline_json, "view": {"mode": "DO"}})
+    assert r.status_code == 200
+    body = r.json()
+    assert body["stale"] is False and body["seq"] == 1
+    direct = ev.evaluate_sizing(baseline_scenario())
+    assert body["sizing"]["frame"] == pytest.approx(direct["frame"])
+    assert body["sizing"]["sail_area_m2"] == 64.0
+    assert body["sizing"]["frame"]["min_moles"] == pytest.approx(7.40188, rel=1e-4)
+    assert body["scenario"] == baseline_json
+    # Fig. 8: Cd falls towards 2 + ... as the speed ratio grows; over 150-1000 km it stays within 2.0-2.6.
+    cd = np.array(body["fig8"]["cd"])
+    assert len(cd) == len(body["fig8"]["altitude_km"]) and np.all((cd > 2.0) & (cd < 2.6))
+
+
+def test_stale_requests_are_dropped(client, baseline_json):
+    sid = _session(client)
+    assert client.post(f"/live/sessions/{sid}/update", json={"seq": 5, "scenario": baseline_json}).json()["stale"] is False
+    older = client.post(f"/live/sessions/{sid}/update", json={"seq": 4, "scenario": baseline_json}).json()
+    assert older == {"seq": 4, "stale": True}
+    assert client.post(f"/live/sessions/{sid}/refine", json={"seq": 3, "scenario": baseline_json, "parts": ["authority"]}).json()["stale"] is True
+    assert client.post(f"/live/sessions/{sid}/frame", json={"seq": 2, "view": {"mode": "DEPLOY", "t_s": 3}}).json()["stale"] is False
+    assert client.post(f"/live/sessions/{sid}/frame", json={"seq": 1, "view": {"mode": "DEPLOY", "t_s": 1}}).json()["stale"] is True
+
+
+def test_gas_moles_threshold_matches_the_core(client, baseline_json):
+    scenario = baseline_scenario()
+    pressure = ev.evaluate_sizing(scenario)["frame"]["design_pressure_Pa"]
+    threshold = frame_check(ev.configuration(scenario), ev.frame_material(scenario), 0.0, pressure).min_moles
+    sid = _session(client)
+    oks = []
+    for seq, moles in enumerate((threshold * 0.999, threshold * 1.001)):
+        baseline_json["frame"]["gas_moles"] = moles
+        oks.append(client.post(f"/live/sessions/{sid}/update", json={"seq": seq, "scenario": baseline_json}).json()["sizing"]["frame"]["ok"])
+    assert oks == [False, True]
+
+
+def test_refine_authority_curve(client, baseline_json):
+    sid = _session(client)
+    body = client.post(f"/live/sessions/{sid}/refine", json={"seq": 0, "scenario": baseline_json, "parts": ["authority"]}).json()
+    curve = body["authority"]
+    assert body["stale"] is False
+    # Areas follow the scale on the paper's 64 m^2 design; Eq. (38) grows faster than the area.
+    np.testing.assert_allclose(curve["area_m2"], 64.0 * np.array(curve["sail_scale"]))
+    assert 1.0 in curve["sail_scale"]
+    eq38 = np.array(curve["eq38_Nm"])
+    assert np.all(np.diff(eq38) > 0) and eq38[-1] / eq38[0] > curve["sail_scale"][-1] / curve["sail_scale"][0]
+
+
+def test_bad_input_is_422_naming_the_field(client, baseline_json):
+    sid = _session(client)
+    baseline_json["frame"]["gas_moles"] = -1
+    r = client.post(f"/live/sessions/{sid}/update", json={"seq": 0, "scenario": baseline_json})
+    assert r.status_code == 422
+    assert [d["path"] for d in r.json()["detail"]] == ["scenario.frame.gas_moles"]
+    r = client.post(f"/live/sessions/{sid}/update", json={"seq": 0, "scenario": baseline_scenario().to_json_dict(), "view": {"mode": "XX"}})
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "view.mode"
+    assert client.post("/live/sessions/nosuchsession/update", json={"seq": 0, "scenario": baseline_scenario().to_json_dict()}).status_code == 404
+
+
+def _busy_port() -> socket.socket:
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    sock.listen(1)
+    return sock
+
+
+def test_busy_ports_stop_with_a_clear_message(capsys):
+    with _busy_port() as busy:
+        port = busy.getsockname()[1]
+        with pytest.raises(PortInUseError, match=f"viewer port {port} on 127.0.0.1 is already in use.*--viewer-port"):
+            start_viewer("127.0.0.1", port)
+        assert serve("127.0.0.1", 0, port) == EXIT_FAILURE
+        assert f"viewer port {port}" in capsys.readouterr().err
+        assert serve("127.0.0.1", port, 0) == EXIT_FAILURE
+        err = capsys.readouterr().err
+        assert f"http port {port}" in err and "--port" in err
+    check_port_free("127.0.0.1", port, "viewer")  # free again once released
+
+
+def test_update_draws_only_the_sessions_viewer(baseline_json):
+    """Real viser hub behind the app: a viewer joined to session A follows A's mode, B's does not."""
+    from tests.app.test_viewer import _open_viewer
+
+    hub = start_viewer("127.0.0.1", 0)
+    try:
+        with TestClient(create_app(viewer=hub)) as c:
+            a, b = _session(c), _session(c)
+            assert c.post("/live/sessions").json()["viewer_port"] == hub.port
+            loop = asyncio.new_event_loop()
+            sockets = [loop.run_until_complete(_open_viewer(hub.port, s)) for s in (a, b)]
+            assert hub.wait_for_viewer(a) and hub.wait_for_viewer(b)
+            assert c.post(f"/live/sessions/{a}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "DO"}}).status_code == 200
+            assert c.post(f"/live/sessions/{b}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "OF"}}).status_code == 200
+            (scene_a,), (scene_b,) = hub.scenes(a), hub.scenes(b)
+            np.testing.assert_allclose(np.asarray(scene_a.sails[0].vertices)[:, 0], 0.0, atol=1e-6)  # face-on
+            assert np.ptp(np.asarray(scene_b.sails[0].vertices)[:, 0]) == pytest.approx(2.0, abs=1e-5)  # edge-on
+            # Sail scale 2: the sails of A's view grow by sqrt(2) in each direction (8 m -> 11.31 m).
+            baseline_json["spacecraft"]["sail_scale"] = 2.0
+            c.post(f"/live/sessions/{a}/update", json={"seq": 1, "scenario": baseline_json, "view": {"mode": "DO"}})
+            assert np.ptp(np.asarray(scene_a.sails[0].vertices)[:, 2]) == pytest.approx(8 * np.sqrt(2), rel=1e-6)
+            assert np.ptp(np.asarray(scene_b.sails[0].vertices)[:, 2]) == pytest.approx(8.0, rel=1e-6)
+            for ws in sockets:
+                loop.run_until_complete(ws.close())
+            loop.close()
+    finally:
+        hub.server.stop()
