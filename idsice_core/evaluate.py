@@ -32,6 +32,7 @@ from __future__ import annotations
 import io
 import math
 import time
+import typing
 from contextlib import contextmanager
 from typing import Callable, Iterable
 
@@ -296,8 +297,9 @@ def deorbit_case(scenario: Scenario, *, max_duration_s: float | None = None):
 
     d = scenario.deorbit
     mass, cd, area = ballistic_data(scenario)
-    with _at("deorbit", {"area_m2": "area_m2", "cd": "cd", "mass_kg": "mass_kg", "end_alt_m": "end_alt_km",
-                         "max_duration_s": "max_days"}):
+    with _at("deorbit", {"end_alt_m": "end_alt_km", "max_duration_s": "max_days", "perigee_alt_m": "orbit.perigee_alt_km",
+                         "elements": "orbit", "atmosphere": "environment.atmosphere", "epoch": "environment.epoch",
+                         "space_weather": "environment"}):
         return DeorbitCase(
             elements=orbit_elements(scenario), mass_kg=mass, area_m2=area, cd=cd,
             space_weather=orbit_space_weather(scenario), epoch=epoch(scenario), atmosphere=scenario.environment.atmosphere,
@@ -444,8 +446,9 @@ def series_csv(results: dict, which: str) -> str:
 def _at(section: str, mapping: dict[str, str] | None = None, *, absolute: bool = False):
     """Re-label a core error's ``parameter`` with the scenario field's dotted path.
 
-    ``mapping`` maps core parameter names to field names inside ``section`` (or, with
-    ``absolute``, to full paths); a core name equal to a field name maps to itself.
+    ``mapping`` maps core parameter names to field names inside ``section``, or to full
+    paths (those starting with a section's name, or all of them with ``absolute``); a core
+    name equal to a field name of ``section`` maps to itself; anything else to ``section``.
     """
     try:
         yield
@@ -455,7 +458,7 @@ def _at(section: str, mapping: dict[str, str] | None = None, *, absolute: bool =
             raise  # already a scenario path
         mapped = (mapping or {}).get(name)
         if mapped is not None:
-            exc.parameter = mapped if absolute or "." in mapped else f"{section}.{mapped}"
+            exc.parameter = mapped if absolute or mapped.split(".", 1)[0] in _SECTIONS else f"{section}.{mapped}"
         elif not absolute and name in _section_fields(section):
             exc.parameter = f"{section}.{name}"
         else:
@@ -467,8 +470,17 @@ _SECTIONS = ("spacecraft", "surface", "environment", "attitude", "motor", "frame
 
 
 def _section_fields(section: str) -> set[str]:
-    model = Scenario.model_fields.get(section)
-    return set(model.annotation.model_fields) if model is not None and hasattr(model.annotation, "model_fields") else set()
+    """Field names of the scenario section at the dotted path ``section`` (e.g. ``attitude.lqr``)."""
+    model = Scenario
+    for name in section.split("."):
+        info = model.model_fields.get(name)
+        if info is None:
+            return set()
+        candidates = [info.annotation, *typing.get_args(info.annotation)]
+        model = next((c for c in candidates if isinstance(c, type) and hasattr(c, "model_fields")), None)
+        if model is None:
+            return set()
+    return set(model.model_fields)
 
 
 @contextmanager

@@ -189,6 +189,9 @@ class AttitudeSpec(_Section):
     def _steps(cls, period: float, info) -> float:
         duration = info.data.get("duration_s")
         limit = LIMITS["attitude_steps_max"]
+        if duration is not None and period > duration:
+            raise PydanticCustomError(
+                "inconsistent", "{reason}", {"reason": f"control_period_s ({period:g} s) must not exceed duration_s ({duration:g} s)"})
         if duration is not None and duration / period > limit:
             reason = f"duration_s / control_period_s = {duration / period:.0f} control steps exceeds the limit attitude_steps_max = {limit:g}"
             raise PydanticCustomError("limit_exceeded", "{reason}", {"reason": reason, "limit": "attitude_steps_max"})
@@ -281,7 +284,13 @@ class Scenario(_Section):
     deorbit: DeorbitSpec = DeorbitSpec()
 
     @model_validator(mode="after")
-    def _failed_elements_exist(self) -> "Scenario":
+    def _consistent(self) -> "Scenario":
+        if self.deorbit.end_alt_km > self.orbit.perigee_alt_km:
+            raise _cross_error(
+                ("deorbit", "end_alt_km"),
+                f"end_alt_km ({self.deorbit.end_alt_km:g}) must not be above orbit.perigee_alt_km ({self.orbit.perigee_alt_km:g})",
+                self.deorbit.end_alt_km,
+            )
         n = self.spacecraft.sail_count
         for i, item in enumerate(self.attitude.failed_elements):
             if item.sail >= n:

@@ -208,6 +208,8 @@ def test_nan_is_rejected():
 
 def test_cross_field_checks_name_the_field():
     assert paths_of({"orbit": {"apogee_alt_km": 300}}) == ["orbit.apogee_alt_km"]  # below the 330 km perigee
+    assert paths_of({"attitude": {"duration_s": 100, "control_period_s": 200}}) == ["attitude.control_period_s"]
+    assert paths_of({"orbit": {"perigee_alt_km": 150}, "deorbit": {"end_alt_km": 180}}) == ["deorbit.end_alt_km"]
     cycle = {"f107_min": 200, "f107_max": 100}
     assert paths_of({"environment": {"solar_cycle": cycle}}) == ["environment.solar_cycle.f107_max"]
     errors = errors_of({"spacecraft": {"sail_count": 2}, "attitude": {"failed_elements": [{"sail": 3, "element": 1, "stuck_deg": 0}]}})
