@@ -1,0 +1,194 @@
+"""Where the chunks of a study run: in this process, a process pool, or a Dask cluster.
+
+Every backend runs the same worker function, :func:`idsice_core.batch.run_chunk`, on the
+same chunks, so the rows are identical whichever backend runs them. ``map_chunks`` yields
+``(chunk_id, rows)`` as chunks finish (in any order) and keeps only a few chunks in flight,
+so that a cancel takes effect quickly and a million-case study does not sit in memory.
+
+- :class:`InProcessBackend`: one chunk after another in the calling thread.
+- :class:`ProcessPoolBackend`: ``concurrent.futures.ProcessPoolExecutor`` with ``workers``
+  processes (started with ``spawn``: safe inside a threaded server).
+- :class:`DaskBackend`: a ``distributed.Client`` on an existing scheduler
+  (``tcp://HOST:PORT``), or on a ``LocalCluster`` bound to 127.0.0.1 when no address is
+  given (``local``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Iterator, Sequence
+
+from idsice_core.batch import run_chunk
+from idsice_core.study import Study
+
+Chunk = Sequence[tuple[int, dict]]
+
+
+class BackendError(RuntimeError):
+    """A backend could not start or lost its workers."""
+
+
+class InProcessBackend:
+    """Runs chunks one after another in the calling thread."""
+
+    name = "inprocess"
+    workers = 1
+
+    def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
+        for chunk_id, cases in chunks.items():
+            if cancel is not None and cancel.is_set():
+                return
+            yield chunk_id, run_chunk(study, cases)
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _windowed(submit, chunks, window: int, cancel: threading.Event | None, wait_some, result_of, cancel_future):
+    """Submit at most ``window`` chunks at a time; yield (chunk_id, rows) as they complete."""
+    pending = {}
+    queue = iter(chunks.items())
+    exhausted = False
+    try:
+        while True:
+            while not exhausted and len(pending) < window and not (cancel is not None and cancel.is_set()):
+                try:
+                    chunk_id, cases = next(queue)
+                except StopIteration:
+                    exhausted = True
+                    break
+                pending[submit(cases)] = chunk_id
+            if not pending:
+                return
+            for future in wait_some(list(pending)):
+                chunk_id = pending.pop(future)
+                yield chunk_id, result_of(future)
+            if cancel is not None and cancel.is_set():
+                return
+    finally:
+        for future in pending:
+            cancel_future(future)
+
+
+class ProcessPoolBackend:
+    """Chunks in ``workers`` processes of a ``ProcessPoolExecutor`` (spawn start method)."""
+
+    name = "processes"
+
+    def __init__(self, workers: int = 2) -> None:
+        if workers < 1:
+            raise BackendError(f"workers must be at least 1, got {workers}")
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
+        yield from _windowed(
+            lambda cases: self._pool.submit(run_chunk, study, list(cases)),
+            chunks, 2 * self.workers, cancel,
+            wait_some=lambda fs: wait(fs, return_when=FIRST_COMPLETED).done,
+            result_of=lambda f: f.result(),
+            cancel_future=lambda f: f.cancel(),
+        )
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class DaskBackend:
+    """Chunks as tasks of a Dask ``distributed`` cluster.
+
+    address
+        ``tcp://HOST:PORT`` of a running scheduler, or None for a ``LocalCluster`` on
+        127.0.0.1 with ``workers`` single-threaded worker processes (no dashboard).
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, *, workers: int = 2, timeout_s: float = 30.0) -> None:
+        try:
+            import distributed
+        except ImportError as exc:  # pragma: no cover - declared dependency
+            raise BackendError(f"the dask backend needs dask[distributed] ({exc})") from exc
+        self._distributed = distributed
+        self._cluster = None
+        try:
+            if address is None:
+                self._cluster = distributed.LocalCluster(
+                    host="127.0.0.1", n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                )
+                address = self._cluster.scheduler_address
+            self._client = distributed.Client(address, timeout=timeout_s, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            if self._cluster is not None:
+                self._cluster.close()
+            raise BackendError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+        self.address = address
+        n = len(self._client.scheduler_info().get("workers", {}))
+        self.workers = max(n, 1)
+
+    def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
+        client = self._client
+        [shared] = client.scatter([study], broadcast=True, hash=False)
+        queue = iter(chunks.items())
+        pending: dict = {}
+
+        def submit_next():
+            if cancel is not None and cancel.is_set():
+                return None
+            item = next(queue, None)
+            if item is None:
+                return None
+            future = client.submit(run_chunk, shared, list(item[1]), pure=False)
+            pending[future] = item[0]
+            return future
+
+        first = [f for f in (submit_next() for _ in range(2 * self.workers)) if f is not None]
+        stream = self._distributed.as_completed(first, loop=client.loop)
+        try:
+            for future in stream:
+                chunk_id = pending.pop(future)
+                rows = future.result()
+                following = submit_next()
+                if following is not None:
+                    stream.add(following)
+                yield chunk_id, rows
+                if cancel is not None and cancel.is_set():
+                    return
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def make_backend(*, workers: int | None = None, dask: str | None = None):
+    """The backend a user asked for: ``dask`` = ``tcp://HOST:PORT`` or ``"local"``; else
+    ``workers`` > 1 gives a process pool and 1 (or None) runs in this process."""
+    if dask:
+        return DaskBackend(None if dask == "local" else dask, workers=workers or 2)
+    if workers is not None and workers > 1:
+        return ProcessPoolBackend(workers)
+    return InProcessBackend()

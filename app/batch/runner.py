@@ -1,0 +1,216 @@
+"""The job runner: a study in a directory, run chunk by chunk, resumable, written atomically.
+
+Layout of a job directory::
+
+    study.json       the study (canonical JSON)
+    manifest.json    {"study_id", "n_cases", "chunk_size", "n_chunks"}: fixed at creation
+    status.json      {"state", "n_cases", "n_done", "n_failed", ...}: rewritten as chunks finish
+    chunks/c<k>.json the rows of chunk k (cases k*chunk_size ... ), one file per finished chunk
+
+Each file is written atomically (:func:`~app.batch.results.write_atomic`). A chunk file is
+the record that its cases are done: running the same study again in the same directory
+(:meth:`StudyJob.run`) skips every chunk whose file exists, so an interrupted run resumes
+without redoing finished cases. A directory holding another study is refused.
+
+States: ``queued``, ``running``, ``done``, ``cancelled``, ``failed`` (the runner itself
+failed, e.g. the cluster vanished; failed *cases* do not fail the job) and ``interrupted``
+(found ``running`` with nobody running it).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from idsice_core.study import STUDY_LIMITS, Study, generate_cases, load_study
+
+from .results import write_json_atomic, write_results
+
+STATES = ("queued", "running", "done", "cancelled", "failed", "interrupted")
+
+#: progress(n_done, n_cases, n_failed): called after each finished chunk (and once at start).
+Progress = Callable[[int, int, int], None]
+
+
+class JobDirectoryError(RuntimeError):
+    """The directory belongs to another study or is unreadable."""
+
+
+def default_chunk_size(study: Study, workers: int = 1) -> int:
+    """Cases per chunk: enough chunks to keep ``workers`` busy and show progress, at most 500
+    (8 when a costly output is asked for)."""
+    cap = 8 if any(o.startswith(("attitude.", "sizing.max_torque_Nm.")) for o in study.outputs) else 500
+    return max(1, min(cap, math.ceil(study.n_cases / (4 * max(workers, 1)))))
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    state: str
+    n_cases: int
+    n_done: int
+    n_failed: int
+    elapsed_s: float
+
+
+class StudyJob:
+    """A study bound to its job directory (created, or reopened for resuming)."""
+
+    def __init__(self, directory: str | Path, study: Study | None = None, *, chunk_size: int | None = None, workers: int = 1) -> None:
+        self.directory = Path(directory)
+        manifest_path = self.directory / "manifest.json"
+        if manifest_path.exists():
+            manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+            stored = load_study((self.directory / "study.json").read_text(encoding="utf-8"))
+            if study is not None and study.content_id() != manifest["study_id"]:
+                raise JobDirectoryError(
+                    f"{self.directory} holds the results of another study (id {manifest['study_id'][:12]}); "
+                    "use another output or remove it"
+                )
+            self.study = stored
+            self.chunk_size = int(manifest["chunk_size"])
+        else:
+            if study is None:
+                raise JobDirectoryError(f"{self.directory} is not a study job directory (no manifest.json)")
+            self.study = study
+            self.chunk_size = int(chunk_size or default_chunk_size(study, workers))
+            self.directory.mkdir(parents=True, exist_ok=True)
+            write_json_atomic(self.directory / "study.json", study.to_json_dict())
+            write_json_atomic(manifest_path, {
+                "study_id": study.content_id(), "n_cases": study.n_cases,
+                "chunk_size": self.chunk_size, "n_chunks": self.n_chunks,
+            })
+            self._write_status("queued", 0, 0)
+
+    # --- layout ------------------------------------------------------------------------
+    @property
+    def n_cases(self) -> int:
+        return self.study.n_cases
+
+    @property
+    def n_chunks(self) -> int:
+        return math.ceil(self.n_cases / self.chunk_size)
+
+    def chunk_path(self, chunk_id: int) -> Path:
+        return self.directory / "chunks" / f"c{chunk_id:07d}.json"
+
+    def chunk_indices(self, chunk_id: int) -> range:
+        return range(chunk_id * self.chunk_size, min((chunk_id + 1) * self.chunk_size, self.n_cases))
+
+    def finished_chunks(self) -> set[int]:
+        folder = self.directory / "chunks"
+        if not folder.is_dir():
+            return set()
+        return {int(p.stem[1:]) for p in folder.glob("c*.json") if p.stem[1:].isdigit()}
+
+    def read_chunk(self, chunk_id: int) -> list[dict]:
+        return json.loads(self.chunk_path(chunk_id).read_text(encoding="utf-8"))["rows"]
+
+    def rows(self) -> list[dict]:
+        """Every finished row, in case order."""
+        out: list[dict] = []
+        for chunk_id in sorted(self.finished_chunks()):
+            out.extend(self.read_chunk(chunk_id))
+        return out
+
+    def counts(self) -> tuple[int, int]:
+        """(cases done, cases failed) from the chunk files."""
+        done = failed = 0
+        for chunk_id in self.finished_chunks():
+            rows = self.read_chunk(chunk_id)
+            done += len(rows)
+            failed += sum(r["status"] != "ok" for r in rows)
+        return done, failed
+
+    # --- status ------------------------------------------------------------------------
+    def status(self) -> dict:
+        path = self.directory / "status.json"
+        try:
+            return json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return {"state": "queued", "n_cases": self.n_cases, "n_done": 0, "n_failed": 0}
+
+    def _write_status(self, state: str, n_done: int, n_failed: int, **extra) -> None:
+        previous = self.status() if (self.directory / "status.json").exists() else {}
+        now = time.time()
+        status = {
+            "state": state, "n_cases": self.n_cases, "n_done": n_done, "n_failed": n_failed,
+            "progress": n_done / self.n_cases if self.n_cases else 1.0,
+            "created_unix": previous.get("created_unix", now), "updated_unix": now,
+        }
+        for key in ("backend", "started_unix", "finished_unix", "error", "cases_per_s"):
+            if key in previous:
+                status[key] = previous[key]
+        status.update(extra)
+        write_json_atomic(self.directory / "status.json", status)
+
+    def mark(self, state: str, **extra) -> None:
+        """Record a state change (e.g. ``cancelled`` by a request) with the current counts."""
+        done, failed = self.counts()
+        self._write_status(state, done, failed, **extra)
+
+    # --- running -----------------------------------------------------------------------
+    def run(self, backend, *, progress: Progress | None = None, cancel: threading.Event | None = None) -> RunSummary:
+        """Run every unfinished chunk on ``backend``; returns when done, cancelled or failed.
+
+        Finished chunks are written as they arrive, so an exception (KeyboardInterrupt
+        included) leaves a resumable directory. Failed cases are rows, not errors.
+        """
+        start = time.perf_counter()
+        finished = self.finished_chunks()
+        done, failed = self.counts()
+        todo = [k for k in range(self.n_chunks) if k not in finished]
+        table = generate_cases(self.study)
+        self._write_status("running", done, failed, backend=getattr(backend, "name", str(backend)), started_unix=time.time())
+        if progress is not None:
+            progress(done, self.n_cases, failed)
+        resumed_done = done
+
+        def chunks():
+            # generated lazily, chunk by chunk, in a dict-like view for the backend
+            return _LazyChunks(todo, lambda k: list(zip(self.chunk_indices(k), table.updates(self.chunk_indices(k)))))
+
+        state = "done"
+        try:
+            for chunk_id, rows in backend.map_chunks(self.study, chunks(), cancel):
+                write_json_atomic(self.chunk_path(chunk_id), {"chunk": chunk_id, "rows": rows})
+                done += len(rows)
+                failed += sum(r["status"] != "ok" for r in rows)
+                elapsed = time.perf_counter() - start
+                self._write_status("running", done, failed, cases_per_s=(done - resumed_done) / max(elapsed, 1e-9))
+                if progress is not None:
+                    progress(done, self.n_cases, failed)
+            if cancel is not None and cancel.is_set() and done < self.n_cases:
+                state = "cancelled"
+        except BaseException as exc:
+            state = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+            self._write_status(state, done, failed, error=f"{type(exc).__name__}: {exc}", finished_unix=time.time())
+            raise
+        self._write_status(state, done, failed, finished_unix=time.time())
+        return RunSummary(state, self.n_cases, done, failed, time.perf_counter() - start)
+
+    def export(self, path: str | Path) -> Path:
+        """Write every finished row to ``path`` (.csv or .parquet), atomically."""
+        return write_results(path, self.study.columns(), self.rows())
+
+
+class _LazyChunks:
+    """A read-only mapping chunk_id -> cases that builds each chunk's cases when asked."""
+
+    def __init__(self, chunk_ids: list[int], build) -> None:
+        self._ids = chunk_ids
+        self._build = build
+
+    def items(self):
+        for k in self._ids:
+            yield k, self._build(k)
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+
+__all__ = ["STATES", "STUDY_LIMITS", "JobDirectoryError", "RunSummary", "StudyJob", "default_chunk_size"]

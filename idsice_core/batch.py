@@ -1,0 +1,271 @@
+"""The batch engine: evaluate many cases of a :class:`~idsice_core.study.Study` at once.
+
+:func:`evaluate_cases` takes a list of cases (index and ``{path: value}`` updates) and returns
+one row per case. Where the physics allows, the cases are evaluated together:
+
+sizing
+    The two NRLMSIS evaluations of every case (the attitude altitude and the frame's load
+    case) are one pymsis call for the whole batch; the closed forms (Eqs. 15, 28, 34-38)
+    are then the core's own functions, case by case. Outputs equal single evaluation to
+    rounding (no integrator). The numerical torque maximum is an optimisation per case.
+deorbit
+    See :mod:`idsice_core.batch` ``_deorbit_batch``: many cases propagated together with
+    numpy, sharing one NRLMSIS call per integrator stage.
+attitude, lifetime
+    Case by case through :mod:`idsice_core.evaluate`.
+
+Whatever fails in a batched computation is redone case by case through
+:func:`idsice_core.evaluate.evaluate`, which is also the reference (:func:`evaluate_case`):
+a case that fails there is recorded as failed with its reason, and the other cases go on.
+
+Rows are dicts of JSON types: ``case`` (0-based index), ``status`` (``"ok"`` or
+``"failed"``), ``error`` (the reason, ``""`` when ok), the axis values under their paths,
+and each output under its name (None when failed, or when the result is null, e.g.
+``deorbit.reentry_s`` without re-entry).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from pydantic import ValidationError
+
+from . import aero, authority, frame
+from . import evaluate as ev
+from .atmosphere import exponential, nrlmsis
+from .environment import circular_speed
+from .errors import IdsiceError
+from .scenario import Scenario, describe_errors
+from .study import Study, apply_updates, output_part
+
+OK, FAILED = "ok", "failed"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a study: its 0-based index and the values of the swept fields."""
+
+    index: int
+    updates: dict[str, Any]
+
+
+# --- the reference: one case through evaluate() --------------------------------------------
+def extract_output(results: dict, name: str):
+    """The scalar at the dotted output path ``name`` of evaluate() ``results`` (JSON type)."""
+    node: Any = results
+    for part in name.split("."):
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    if isinstance(node, (dict, list)):
+        raise IdsiceError(f"output {name} is not a scalar", parameter="outputs")
+    return node
+
+
+def failure_reason(exc: BaseException) -> str:
+    """A one-line reason for a failed case: the field's path and the message."""
+    if isinstance(exc, ValidationError):
+        return "invalid scenario: " + "; ".join(f"{e['path'] or '(scenario)'}: {e['msg']}" for e in describe_errors(exc))
+    if isinstance(exc, IdsiceError):
+        where = f"{exc.parameter}: " if exc.parameter else ""
+        return f"{where}{exc}"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _row(study: Study, case: Case, status: str, error: str, outputs: dict[str, Any] | None) -> dict:
+    row = {"case": case.index, "status": status, "error": error}
+    row.update(case.updates)
+    for name in study.outputs:
+        row[name] = None if outputs is None else outputs.get(name)
+    return row
+
+
+def case_scenario(study: Study, case: Case, base: dict | None = None) -> Scenario:
+    """The validated scenario of ``case`` (raises ``pydantic.ValidationError``)."""
+    return Scenario.model_validate(apply_updates(study.base.to_json_dict() if base is None else base, case.updates))
+
+
+def evaluate_case(study: Study, case: Case, base: dict | None = None) -> dict:
+    """One case by the single-evaluation path: scenario -> :func:`evaluate` -> outputs (the reference)."""
+    try:
+        scenario = case_scenario(study, case, base)
+        results = ev.evaluate(scenario, parts=study.parts)
+        outputs = {name: extract_output(results, name) for name in study.outputs}
+    except Exception as exc:  # noqa: BLE001 - every failure is recorded and the study goes on
+        return _row(study, case, FAILED, failure_reason(exc), None)
+    return _row(study, case, OK, "", outputs)
+
+
+# --- the batch -----------------------------------------------------------------------------
+def evaluate_cases(study: Study, cases: Sequence[Case], *, vectorised: bool = True) -> list[dict]:
+    """Rows of ``cases`` (in their order); vectorised where possible, else case by case.
+
+    ``vectorised=False`` runs every case through :func:`evaluate_case`.
+    """
+    base = study.base.to_json_dict()
+    if not vectorised:
+        return [evaluate_case(study, c, base) for c in cases]
+    rows: dict[int, dict] = {}
+    scenarios: dict[int, Scenario] = {}
+    for k, case in enumerate(cases):
+        try:
+            scenarios[k] = case_scenario(study, case, base)
+        except ValidationError as exc:
+            rows[k] = _row(study, case, FAILED, failure_reason(exc), None)
+    outputs: dict[int, dict] = {k: {} for k in scenarios}
+    fallback: set[int] = set()
+    for part in study.parts:
+        names = [n for n in study.outputs if output_part(n) == part]
+        live = [k for k in scenarios if k not in fallback]
+        if not live:
+            break
+        batch = _PART_BATCH.get(part)
+        if batch is None or not batch.applies(names):
+            fallback.update(live)
+            continue
+        done = batch.run([scenarios[k] for k in live], names)
+        for k, values in zip(live, done):
+            if values is None:
+                fallback.add(k)
+            else:
+                outputs[k].update(values)
+    for k, case in enumerate(cases):
+        if k in rows:
+            continue
+        if k in fallback:
+            rows[k] = evaluate_case(study, case, base)
+        else:
+            rows[k] = _row(study, case, OK, "", outputs[k])
+    return [rows[k] for k in range(len(cases))]
+
+
+def run_chunk(study: Study | str, cases: Iterable[tuple[int, dict]], vectorised: bool = True) -> list[dict]:
+    """Worker entry point of the backends: ``cases`` as (index, updates) pairs -> rows.
+
+    ``study`` may be the model or its JSON text. Top-level and picklable, for process pools
+    and Dask workers alike.
+    """
+    if isinstance(study, str):
+        study = Study.model_validate_json(study)
+    return evaluate_cases(study, [Case(int(i), dict(u)) for i, u in cases], vectorised=vectorised)
+
+
+# --- sizing --------------------------------------------------------------------------------
+class _Flows:
+    """Flow conditions of many (scenario, altitude) points from one atmosphere call per model."""
+
+    @staticmethod
+    def compute(points: list[tuple[Scenario, float, aero.SurfaceModel]]) -> list[aero.FlowCondition | None]:
+        """FlowCondition of each point, as :func:`idsice_core.evaluate.flow_at` gives it (None if invalid)."""
+        out: list[aero.FlowCondition | None] = [None] * len(points)
+        msis = [i for i, (s, _, _) in enumerate(points) if s.environment.atmosphere == "nrlmsis2.1"]
+        expo = [i for i, (s, _, _) in enumerate(points) if s.environment.atmosphere == "exponential"]
+        states = {}
+        if msis:
+            env = [points[i][0].environment for i in msis]
+            state = nrlmsis(
+                np.array([points[i][1] for i in msis]),
+                np.radians([e.latitude_deg for e in env]), np.radians([e.longitude_deg for e in env]),
+                np.array([ev.epoch(points[i][0]) for i in msis]),
+                f107=np.array([e.f107 for e in env]), f107a=np.array([e.f107a for e in env]), ap=np.array([e.ap for e in env]),
+            )
+            states.update({i: (state, j) for j, i in enumerate(msis)})
+        if expo:
+            state = exponential(np.array([points[i][1] for i in expo]))
+            states.update({i: (state, j) for j, i in enumerate(expo)})
+        for i, (state, j) in states.items():
+            altitude, surface = points[i][1], points[i][2]
+            try:
+                out[i] = aero.FlowCondition.from_atmosphere(
+                    state.density_kg_m3[j], state.temperature_K[j], state.mean_molecular_mass_kg[j],
+                    float(circular_speed(altitude)), surface,
+                )
+            except IdsiceError:
+                out[i] = None
+        return out
+
+
+@dataclass(frozen=True)
+class _SizingContext:
+    config: Any
+    surface: aero.SurfaceModel
+    flow: aero.FlowCondition
+    check: frame.FrameResult
+    pressure_Pa: float
+
+
+def _sizing_value(name: str, ctx: _SizingContext, scenario: Scenario):
+    """One sizing output from the core's functions, as evaluate_sizing reports it."""
+    key = name.split(".", 1)[1]
+    config, flow = ctx.config, ctx.flow
+    if key.startswith("inertia_geometry_kgm2."):
+        return float(config.inertia_kgm2()[int(key.rsplit(".", 1)[1])])
+    if key.startswith("inertia_used_kgm2."):
+        return float(ev.inertia_kgm2(scenario, config)[int(key.rsplit(".", 1)[1])])
+    if key.startswith("flow."):
+        return {"dynamic_pressure_Pa": flow.dynamic_pressure_Pa, "speed_ratio": flow.speed_ratio,
+                "wall_to_gas_temperature": flow.wall_to_gas_temperature}[key[5:]]
+    if key.startswith("frame."):
+        field = key[6:]
+        if field == "design_pressure_Pa":
+            return ctx.pressure_Pa
+        value = getattr(ctx.check, field)
+        return value if isinstance(value, (bool, str)) else float(value)
+    simple = {
+        "total_mass_kg": lambda: config.total_mass_kg,
+        "sail_area_m2": lambda: config.total_sail_area_m2,
+        "sail_area_each_m2": lambda: config.sail_area_m2,
+        "sail_length_m": lambda: config.sail_length_m,
+        "sail_width_m": lambda: config.sail_width_m,
+        "cd_face_on": lambda: aero.cd_face_on(flow.speed_ratio, flow.wall_to_gas_temperature, ctx.surface.sigma_n),
+        "max_yaw_torque_eq38_Nm": lambda: authority.max_yaw_torque_eq38(config, flow, ctx.surface),
+    }
+    return float(simple[key]())
+
+
+class _SizingBatch:
+    """Sizing of many scenarios with one NRLMSIS call (outputs other than the torque maximum)."""
+
+    @staticmethod
+    def applies(names: list[str]) -> bool:
+        return not any(n.startswith("sizing.max_torque_Nm.") for n in names)
+
+    @staticmethod
+    def run(scenarios: list[Scenario], names: list[str]) -> list[dict | None]:
+        prepared: list[tuple | None] = []
+        points = []
+        for scenario in scenarios:
+            try:
+                surface = ev.surface_model(scenario)
+                config = ev.configuration(scenario)
+            except IdsiceError:
+                prepared.append(None)
+                continue
+            prepared.append((config, surface, len(points)))
+            points.append((scenario, 1e3 * scenario.attitude.altitude_km, surface))
+            points.append((scenario, ev.frame_load_altitude_m(scenario), surface))
+        try:
+            flows = _Flows.compute(points)
+        except IdsiceError:
+            return [None] * len(scenarios)  # one bad point: every case on its own
+        out: list[dict | None] = []
+        for scenario, prep in zip(scenarios, prepared):
+            if prep is None or flows[prep[2]] is None or flows[prep[2] + 1] is None:
+                out.append(None)
+                continue
+            config, surface, j = prep
+            try:
+                pressure = frame.design_pressure_Pa(flows[j + 1], surface)
+                check = frame.frame_check(config, ev.frame_material(scenario), scenario.frame.gas_moles, pressure)
+                ctx = _SizingContext(config, surface, flows[j], check, pressure)
+                values = {n: _sizing_value(n, ctx, scenario) for n in names}
+            except (IdsiceError, ArithmeticError, ValueError):
+                out.append(None)
+                continue
+            finite = all(not isinstance(v, float) or math.isfinite(v) for v in values.values())
+            out.append(values if finite else None)
+        return out
+
+
+_PART_BATCH: dict[str, Any] = {"sizing": _SizingBatch}
