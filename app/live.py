@@ -18,9 +18,11 @@ Routes (prefix ``/live``):
     Playback: redraw the 3D view at playback time ``t_s`` (no computation).
 
 Stale results: every request carries the page's sequence number ``seq`` (one per state
-change). A session remembers the newest seq it has seen; a request older than that answers
-``{"stale": true}`` without touching the view, and a refine that is overtaken stops between
-its parts. The page also drops any answer older than the one it shows.
+change; a refine carries the seq of the scenario change it belongs to). A session remembers
+the newest seq it has seen and the seq of its newest scenario; an update older than the
+newest seq, or a refine older than the newest scenario, answers ``{"stale": true}`` without
+touching the view, and a refine that is overtaken stops between its parts. The page also
+drops any answer older than the one it shows.
 
 All numbers come from :mod:`idsice_core.evaluate` (the same path as the REST API); this
 module only orders, caches per session and routes them.
@@ -43,7 +45,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from idsice_core import evaluate as ev
 from idsice_core.environment import cd_face_on_profile
 from idsice_core.errors import IdsiceError
-from idsice_core.scenario import Scenario
+from idsice_core.frame import frame_check
+from idsice_core.scenario import FrameSpec, Scenario
 
 from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
 
@@ -91,20 +94,46 @@ class FrameIn(BaseModel):
     view: ViewState
 
 
-def _section_key(scenario: Scenario, *sections: str) -> str:
+def _inputs_key(scenario: Scenario, *paths: str) -> str:
+    """Canonical text of the scenario fields at the dotted ``paths`` (a part's inputs)."""
     data = scenario.to_json_dict()
-    return json.dumps({s: data[s] for s in sections}, sort_keys=True)
+    picked = {}
+    for path in paths:
+        value = data
+        for part in path.split("."):
+            value = value[part]
+        picked[path] = value
+    return json.dumps(picked, sort_keys=True)
 
 
-#: Scenario sections each live part depends on (a part is recomputed only when they change).
-SIZING_INPUTS = ("spacecraft", "surface", "environment", "attitude", "frame", "orbit")
-LINEAR_INPUTS = ("spacecraft", "surface", "environment", "attitude", "motor")
+#: Scenario fields each live part depends on (a part is recomputed only when they change).
+#: The frame's gas load is left out of the sizing inputs: a change of gas alone reruns only
+#: the frame check (``_with_gas``), not the torque-authority search.
+SIZING_INPUTS = ("spacecraft", "surface", "environment", "attitude.altitude_km", "orbit.perigee_alt_km",
+                 *(f"frame.{name}" for name in FrameSpec.model_fields if name != "gas_moles"))
+LINEAR_INPUTS = ("spacecraft", "attitude")
 FIG8_INPUTS = ("surface", "environment")
 REFINE_INPUTS = {
-    "attitude": LINEAR_INPUTS,
+    "attitude": ("spacecraft", "surface", "environment", "attitude", "motor"),
     "deorbit": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
     "lifetime": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
+    "authority": ("spacecraft", "surface", "environment", "attitude.altitude_km"),
 }
+GEOMETRY_INPUTS = ("spacecraft", "frame.tube_inner_radius_m", "frame.wall_thickness_m")
+
+
+def _with_gas(sizing: dict, scenario: Scenario) -> dict:
+    """``sizing`` with its frame check (Eqs. 34-37) redone for the scenario's gas load.
+
+    The design pressure and the geometry are those of ``sizing`` (same inputs by the cache
+    key); only ``frame.frame_check`` runs again.
+    """
+    if sizing["frame"]["gas_moles"] == scenario.frame.gas_moles:
+        return sizing
+    check = frame_check(ev.configuration(scenario), ev.frame_material(scenario), scenario.frame.gas_moles,
+                        sizing["frame"]["design_pressure_Pa"])
+    redone = {key: getattr(check, key) for key in sizing["frame"] if hasattr(check, key)}
+    return {**sizing, "frame": {**sizing["frame"], **redone}}
 
 
 @dataclass
@@ -114,6 +143,7 @@ class LiveSession:
     session_id: str
     lock: threading.Lock = field(default_factory=threading.Lock)
     latest_seq: int = -1
+    scenario_seq: int = -1
     latest_frame_seq: int = -1
     scenario: Scenario | None = None
     view: ViewState = field(default_factory=ViewState)
@@ -131,9 +161,14 @@ class LiveSession:
             self.last_used = time.monotonic()
             return True
 
-    def current(self, seq: int) -> bool:
+    def admit_refine(self, seq: int) -> bool:
+        """False if ``seq`` belongs to a scenario that a newer one has replaced."""
         with self.lock:
-            return seq == self.latest_seq
+            return seq >= self.scenario_seq
+
+    def refine_current(self, seq: int) -> bool:
+        with self.lock:
+            return seq >= self.scenario_seq
 
     def cached(self, part: str, key: str, compute) -> tuple[dict, bool]:
         """The part's result for inputs ``key``: the remembered one, or ``compute()``. (result, reused)."""
@@ -221,12 +256,15 @@ def linear_attitude(scenario: Scenario) -> dict:
     from idsice_core.attitude import linear_response
 
     case = ev.attitude_case(scenario)
-    response = linear_response(case)
+    response = linear_response(case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s,
+                               duration_s=case.duration_s, step_s=case.control_period_s, weights=case.weights, horizon=case.horizon)
+    idx = ev.sample_indices(len(response.t_s), scenario.attitude.series_points)
     return {
         "linear_settle_s": response.settle_s,
-        "t_s": np.asarray(response.t_s).tolist(),
-        "euler_deg": np.degrees(response.euler_rad).tolist(),
-        "torque_Nm": np.asarray(response.torque_Nm).tolist(),
+        "linear_peak_torque_Nm": response.peak_torque_Nm,
+        "t_s": response.t_s[idx].tolist(),
+        "euler_deg": np.degrees(response.euler_rad[idx]).tolist(),
+        "torque_Nm": response.torque_Nm[idx].tolist(),
     }
 
 
@@ -243,22 +281,26 @@ def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     out: dict = {"seq": body.seq, "stale": False}
     errors: dict[str, str] = {}
     for part, inputs, compute in (
-        ("sizing", SIZING_INPUTS, lambda: ev.evaluate_sizing(scenario)),
+        ("sizing", SIZING_INPUTS, lambda: ev.evaluate_sizing(scenario)),  # frame gas: see _with_gas
         ("attitude_linear", LINEAR_INPUTS, lambda: linear_attitude(scenario)),
         ("fig8", FIG8_INPUTS, lambda: fig8_profile(scenario)),
     ):
         t0 = time.perf_counter()
         try:
-            out[part], reused = session.cached(part, _section_key(scenario, *inputs), compute)
+            out[part], reused = session.cached(part, _inputs_key(scenario, *inputs), compute)
         except (IdsiceError, ImportError) as exc:
             errors[part] = _failure(part, exc)
             reused = False
         timings[part] = 0.0 if reused else _ms(t0)
+    if "sizing" in out:
+        out["sizing"] = _with_gas(out["sizing"], scenario)
     out["errors"] = errors
     with session.lock:
         if body.seq != session.latest_seq:
             return {"seq": body.seq, "stale": True}
-        geometry_changed = session.scenario is None or _section_key(session.scenario, "spacecraft", "frame") != _section_key(scenario, "spacecraft", "frame")
+        geometry_changed = session.scenario is None or _inputs_key(session.scenario, *GEOMETRY_INPUTS) != _inputs_key(scenario, *GEOMETRY_INPUTS)
+        if session.scenario is None or session.scenario != scenario:
+            session.scenario_seq = body.seq
         session.scenario, session.view = scenario, body.view
         if geometry_changed:
             session.attitude = None  # a recorded run of another design must not be played back on this one
@@ -278,7 +320,7 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     start = time.perf_counter()
     live = _sessions(request)
     session = live.get(session_id)
-    if not session.admit(body.seq):
+    if not session.admit_refine(body.seq):
         return {"seq": body.seq, "stale": True}
     scenario = body.scenario
     out: dict = {"seq": body.seq, "stale": False}
@@ -287,27 +329,23 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     for part in REFINE_PARTS:
         if part not in body.parts:
             continue
-        if not session.current(body.seq):
+        if not session.refine_current(body.seq):
             return {"seq": body.seq, "stale": True}
         t0 = time.perf_counter()
         try:
-            if part == "authority":
-                key = _section_key(scenario, "spacecraft", "surface", "environment", "attitude")
-                out[part], _ = session.cached(part, key, lambda: authority_curve(scenario))
-            else:
-                key = _section_key(scenario, *REFINE_INPUTS[part])
-                out[part], _ = session.cached(part, key, lambda p=part: ev.evaluate(scenario, [p])[p])
+            key = _inputs_key(scenario, *REFINE_INPUTS[part])
+            compute = (lambda: authority_curve(scenario)) if part == "authority" else (lambda p=part: ev.evaluate(scenario, [p])[p])
+            out[part], _ = session.cached(part, key, compute)
         except (IdsiceError, ImportError) as exc:  # one part failing must not hide the others
             errors[part] = _failure(part, exc)
         timings[part] = _ms(t0)
     with session.lock:
-        if body.seq != session.latest_seq:
-            return {"seq": body.seq, "stale": True}
+        if body.seq < session.scenario_seq or (session.scenario is not None and session.scenario != scenario):
+            return {"seq": body.seq, "stale": True}  # the view shows a newer scenario: keep its runs
         if "attitude" in out:
             session.attitude = attitude_playback(out["attitude"])
         if "deorbit" in out:
             session.deorbit = deorbit_playback(out["deorbit"])
-        session.scenario = scenario
         live.draw(session)
     out["errors"] = errors
     out["playback"] = _playback(session)

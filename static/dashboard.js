@@ -25,7 +25,7 @@
 
   const state = { scenario: null, view: { ...VIEW_DEFAULT } };
   let session = null;
-  let seq = 0, shownSeq = -1;
+  let seq = 0, shownSeq = -1, scenarioSeq = 0;
   let baseline = null;
 
   const $ = (sel) => document.querySelector(sel);
@@ -111,6 +111,7 @@
   // ---- state changes ----------------------------------------------------------------------
   function stateChanged({ refine }) {
     seq += 1;
+    if (refine) scenarioSeq = seq;
     syncControls();
     updateShareLink();
     requestUpdate();
@@ -149,11 +150,11 @@
   }
   async function doRefine() {
     if (!session) return;
-    const mySeq = seq;
+    const mySeq = scenarioSeq;
     refineAbort = new AbortController();
     try {
       const r = await postJSON(`/live/sessions/${session.session_id}/refine`, { seq: mySeq, scenario: state.scenario }, refineAbort.signal);
-      if (r.stale || mySeq !== seq) return; // overtaken: never shown
+      if (r.stale || mySeq !== scenarioSeq) return; // overtaken by a newer scenario: never shown
       renderRefine(r);
       document.body.dataset.refinedSeq = String(mySeq);
       const errs = Object.values(r.errors || {});
@@ -434,6 +435,7 @@
     state.scenario = candidate;
     if (view) state.view = { ...VIEW_DEFAULT, ...view };
     seq += 1;
+    scenarioSeq = seq;
     const mySeq = seq;
     try {
       const r = await postJSON(`/live/sessions/${session.session_id}/update`, { seq: mySeq, scenario: candidate, view: state.view });
@@ -519,6 +521,6 @@
     requestAnimationFrame(tick);
   }
 
-  window.idsice = { state: () => structuredClone(state), plotCSV, shareURL };
+  window.idsice = { state: () => structuredClone(state), plotCSV, shareURL, seq: () => seq, scenarioSeq: () => scenarioSeq };
   start();
 })();

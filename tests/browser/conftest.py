@@ -1,0 +1,189 @@
+"""Fixtures of the browser tests: the real server (uvicorn + viser) and headless Chromium.
+
+The browser is Debian's ``chromium`` driven by Playwright's Python API. Locally the tests
+skip when it is missing; in CI (``CI=true``) they fail instead, since .ci/run installs it.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM = os.environ.get("IDSICE_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+REPO = Path(__file__).resolve().parents[2]
+VIEWPORT = {"width": 1400, "height": 1000}
+
+
+def _require_chromium() -> None:
+    if Path(CHROMIUM).exists():
+        return
+    message = f"headless Chromium not found at {CHROMIUM} (install it with: apt-get install chromium)"
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(message + "; CI must run the browser tests")
+    pytest.skip(message)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _wait_http(url: str, proc: subprocess.Popen, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"the server exited with code {proc.returncode}")
+        try:
+            with urllib.request.urlopen(url, timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.2)
+    raise RuntimeError(f"the server did not answer {url} within {timeout_s} s")
+
+
+@pytest.fixture(scope="session")
+def server_url():
+    """Start ``python -m app.server`` (the same code as ``idsice serve``) on free loopback ports."""
+    _require_chromium()
+    store = tempfile.mkdtemp(prefix="idsice-store-")
+    port, viewer_port = free_port(), free_port()
+    env = {**os.environ, "IDSICE_STORE_DIR": store, "PYTHONUNBUFFERED": "1"}
+    log = open(Path(store) / "server.log", "w+")
+    proc = subprocess.Popen([sys.executable, "-m", "app.server", "--host", "127.0.0.1", "--port", str(port), "--viewer-port", str(viewer_port)],
+                            cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        _wait_http(f"http://127.0.0.1:{port}/api/v1/health", proc)
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.seek(0)
+        output = log.read()
+        log.close()
+        shutil.rmtree(store, ignore_errors=True)
+        if "Traceback" in output:
+            print("server log:\n" + output)
+
+
+@pytest.fixture(scope="session")
+def playwright_driver():
+    _require_chromium()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        yield p
+
+
+@pytest.fixture()
+def new_browser(playwright_driver):
+    """Factory: a fresh Chromium with its own new user-data-dir (a "fresh browser")."""
+    contexts = []
+
+    def make():
+        profile = tempfile.mkdtemp(prefix="idsice-chromium-")
+        ctx = playwright_driver.chromium.launch_persistent_context(
+            profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT, accept_downloads=True,
+        )
+        contexts.append((ctx, profile))
+        return ctx
+
+    yield make
+    for ctx, profile in contexts:
+        ctx.close()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+class Dashboard:
+    """A dashboard tab, with the waits the tests need (real conditions, not fixed sleeps)."""
+
+    def __init__(self, page, url: str):
+        self.page = page
+        self.console: list[tuple[str, str]] = []
+        self.requests: list[str] = []
+        page.on("console", lambda m: self.console.append((m.type, m.text)))
+        page.on("pageerror", lambda e: self.console.append(("pageerror", str(e))))
+        page.on("request", lambda r: self.requests.append(r.url))
+        page.goto(url)
+        page.wait_for_selector("body[data-ready='1']", timeout=60_000)
+        self.wait_for_metric("settle_linear")
+
+    def metric(self, name: str) -> str:
+        return self.page.locator(f'[data-metric="{name}"]').inner_text()
+
+    def wait_for_metric(self, name: str, *, not_equal: str = "–", timeout_ms: float = 30_000) -> str:
+        self.page.wait_for_function(
+            "([n, v]) => { const el = document.querySelector(`[data-metric=\"${n}\"]`); return el && el.textContent !== v; }",
+            arg=[name, not_equal], timeout=timeout_ms)
+        return self.metric(name)
+
+    def wait_for_text(self, name: str, text: str, timeout_ms: float = 30_000) -> None:
+        self.page.wait_for_function(
+            "([n, v]) => document.querySelector(`[data-metric=\"${n}\"]`).textContent === v", arg=[name, text], timeout=timeout_ms)
+
+    def set_number(self, control: str, value: float) -> None:
+        box = self.page.locator(f"#num-{control}")
+        box.fill(repr(float(value)))
+        box.press("Enter")
+        box.blur()
+
+    def set_slider(self, control: str, position: float) -> None:
+        self.page.eval_on_selector(f"#ctl-{control}", "(el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', {bubbles: true})); }", position)
+
+    def wait_settled(self, timeout_ms: float = 30_000) -> None:
+        """Wait until the newest state's fast answer is shown (the page's seq is the shown seq)."""
+        self.page.wait_for_function("() => document.body.dataset.shownSeq === String(window.idsice.seq())", timeout=timeout_ms)
+
+    def wait_refined(self, timeout_ms: float = 120_000) -> None:
+        self.page.wait_for_function("() => document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=timeout_ms)
+
+    def wait_viewer(self, timeout_ms: float = 60_000) -> None:
+        self.page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=timeout_ms)
+
+    def viewer_pixels(self) -> np.ndarray:
+        from PIL import Image
+
+        return np.asarray(Image.open(io.BytesIO(self.page.locator("#viewer").screenshot())).convert("RGB"), dtype=np.int16)
+
+    def stable_viewer_pixels(self, timeout_s: float = 40.0) -> np.ndarray:
+        """The viewer's pixels once the 3D scene has been drawn and two shots agree."""
+        deadline = time.monotonic() + timeout_s
+        previous = None
+        while time.monotonic() < deadline:
+            shot = self.viewer_pixels()
+            drawn = changed_fraction(shot, np.full_like(shot, shot[5, -5])) > 0.02
+            if previous is not None and drawn and changed_fraction(shot, previous) < 0.002:
+                return shot
+            previous = shot
+            time.sleep(0.5)
+        raise AssertionError("the 3D view did not settle")
+
+
+def changed_fraction(a: np.ndarray, b: np.ndarray, threshold: int = 24) -> float:
+    """Share of pixels whose colour differs by more than ``threshold`` (0-255) in any channel."""
+    return float(np.mean(np.max(np.abs(a - b), axis=-1) > threshold))
+
+
+@pytest.fixture()
+def open_dashboard(server_url):
+    def open_(ctx, url: str | None = None) -> Dashboard:
+        return Dashboard(ctx.new_page(), url or server_url + "/")
+
+    return open_
