@@ -1,0 +1,192 @@
+"""The dashboard in real headless Chromium against the real server (uvicorn + viser).
+
+References: the core's own numbers (the frame's minimum moles from
+``idsice_core.frame.frame_check``, the linear LQR settle time of
+``idsice_core.attitude.linear_response``); pixel differences of the rendered 3D canvas.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from urllib.parse import urlparse
+
+import numpy as np
+import pytest
+
+from idsice_core import evaluate as ev
+from idsice_core.frame import frame_check
+from idsice_core.scenario import baseline_scenario
+
+from .conftest import changed_fraction
+
+pytestmark = pytest.mark.browser
+
+#: Console output of the viser client that is not an error of ours (seen with Chromium 156).
+HARMLESS = ("GPU stall due to ReadPixels", "Automatic fallback to software WebGL")
+
+
+def _errors(dash) -> list:
+    return [m for m in dash.console if m[0] in ("error", "pageerror") and not any(h in m[1] for h in HARMLESS)]
+
+
+def test_page_loads_without_console_errors_and_stays_local(new_browser, open_dashboard, server_url):
+    dash = open_dashboard(new_browser())
+    dash.wait_viewer()
+    dash.wait_for_metric("max_torque")
+    frame_text = dash.page.locator("[data-testid=frame-status]").inner_text()
+    assert frame_text == "PASS"  # 10 mol > 7.40 mol needed by the baseline (idsice_core.frame)
+    assert dash.metric("sail_area") == "64.00 m²"
+    dash.stable_viewer_pixels()
+    assert _errors(dash) == []
+    hosts = {urlparse(u).hostname for u in dash.requests if not u.startswith(("data:", "blob:"))}
+    assert hosts == {"127.0.0.1"}, hosts
+    # The viewer is the real viser client, joined to this tab's session.
+    assert dash.page.frame_locator("#viewer").locator("canvas").count() >= 1
+    assert f"/session/{dash.page.evaluate('document.body.dataset.session')}" in dash.page.locator("#viewer").get_attribute("src").replace("%2F", "/")
+
+
+def test_q_angle_changes_settle_time_and_euler_plot(new_browser, open_dashboard):
+    from idsice_core.attitude import linear_response
+
+    dash = open_dashboard(new_browser())
+    before_card = dash.metric("settle_linear")
+    before_plot = dash.page.evaluate("window.idsice.plotCSV('fig9')")
+    dash.set_slider("q_angle", 2.0)  # log slider: q_angle = 100
+    dash.wait_settled()
+    after_card = dash.metric("settle_linear")
+    after_plot = dash.page.evaluate("window.idsice.plotCSV('fig9')")
+    assert after_card != before_card and after_plot != before_plot
+    # The card shows the core's linear settle time for q_angle = 100.
+    scenario = baseline_scenario()
+    scenario = scenario.model_copy(update={"attitude": scenario.attitude.model_copy(update={
+        "lqr": scenario.attitude.lqr.model_copy(update={"q_angle": 100.0})})})
+    case = ev.attitude_case(scenario)
+    expected = linear_response(case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s,
+                               duration_s=case.duration_s, step_s=case.control_period_s, weights=case.weights).settle_s
+    assert after_card == f"{expected:.1f} s"
+    assert float(dash.page.locator("#num-q_angle").input_value()) == 100.0
+
+
+def test_gas_moles_flips_frame_at_the_core_threshold(new_browser, open_dashboard):
+    scenario = baseline_scenario()
+    pressure = ev.evaluate_sizing(scenario)["frame"]["design_pressure_Pa"]
+    threshold = frame_check(ev.configuration(scenario), ev.frame_material(scenario), 0.0, pressure).min_moles
+    assert threshold == pytest.approx(7.4019, rel=1e-4)
+    dash = open_dashboard(new_browser())
+    badge = dash.page.locator("[data-testid=frame-status]")
+    for moles, expected in ((threshold * 0.998, "FAIL"), (threshold * 1.002, "PASS"), (threshold * 0.998, "FAIL")):
+        dash.set_number("gas_moles", moles)
+        dash.wait_settled()
+        assert badge.inner_text() == expected, moles
+    assert dash.metric("frame_governing") == "deflection"
+
+
+def test_do_mode_changes_the_rendered_3d_canvas(new_browser, open_dashboard):
+    dash = open_dashboard(new_browser())
+    dash.wait_viewer()
+    before = dash.stable_viewer_pixels()
+    dash.page.select_option("#ctl-mode", "DO")
+    dash.wait_settled()
+    after = dash.stable_viewer_pixels()
+    assert changed_fraction(before, after) > 0.01  # the sails turned face-on
+
+
+def _controls(dash) -> dict:
+    values = {c: dash.page.locator(f"#num-{c}").input_value() for c in ("sail_scale", "gas_moles", "q_angle", "q_rate", "r", "f107")}
+    values["mode"] = dash.page.locator("#ctl-mode").input_value()
+    values["view"] = dash.page.locator("#ctl-view").input_value()
+    return values
+
+
+CARDS = ("inertia_geometry", "inertia_used", "sail_area", "total_mass", "cd_face_on", "frame_moles", "frame_deflection",
+         "frame_stress", "frame_governing", "settle_linear", "max_torque")
+
+
+def test_share_link_reproduces_every_value(new_browser, open_dashboard):
+    dash = open_dashboard(new_browser())
+    dash.set_number("sail_scale", 1.5)
+    dash.set_number("gas_moles", 12.5)
+    dash.set_slider("q_angle", 0.5)
+    dash.set_number("q_rate", 30)
+    dash.set_number("r", 3e11)
+    dash.set_number("f107", 210)
+    dash.page.select_option("#ctl-mode", "DO")
+    dash.wait_settled()
+    dash.wait_for_metric("max_torque")
+    link = dash.page.locator("[data-testid=share-url]").input_value()
+    assert re.match(r"^http://127\.0\.0\.1:\d+/#state=[A-Za-z0-9_-]+$", link)
+    controls, cards = _controls(dash), {c: dash.metric(c) for c in CARDS}
+    state = dash.page.evaluate("window.idsice.state()")
+    assert state["scenario"]["spacecraft"]["sail_scale"] == 1.5 and state["scenario"]["environment"]["f107a"] == 210
+
+    fresh = open_dashboard(new_browser(), link)  # another browser, its own profile
+    fresh.wait_settled()
+    assert _controls(fresh) == controls
+    assert {c: fresh.metric(c) for c in CARDS} == cards
+    assert fresh.page.evaluate("window.idsice.state()") == state
+    assert fresh.page.locator("[data-testid=frame-status]").inner_text() == dash.page.locator("[data-testid=frame-status]").inner_text()
+
+
+def test_two_tabs_do_not_interfere(new_browser, open_dashboard):
+    browser = new_browser()
+    tab_a, tab_b = open_dashboard(browser), open_dashboard(browser)
+    assert tab_a.page.evaluate("document.body.dataset.session") != tab_b.page.evaluate("document.body.dataset.session")
+    tab_a.wait_viewer()
+    tab_b.wait_viewer()
+    b_pixels = tab_b.stable_viewer_pixels()
+    a_pixels = tab_a.stable_viewer_pixels()
+    b_controls = _controls(tab_b)
+    tab_a.page.select_option("#ctl-mode", "DO")
+    tab_a.set_number("gas_moles", 3.0)
+    tab_a.set_slider("q_angle", -1.0)
+    tab_a.wait_settled()
+    assert changed_fraction(a_pixels, tab_a.stable_viewer_pixels()) > 0.01
+    assert tab_a.page.locator("[data-testid=frame-status]").inner_text() == "FAIL"
+    # Tab B: same controls, same cards, same 3D picture.
+    assert _controls(tab_b) == b_controls
+    assert tab_b.page.locator("[data-testid=frame-status]").inner_text() == "PASS"
+    assert changed_fraction(b_pixels, tab_b.stable_viewer_pixels()) < 0.002
+
+
+def test_scenario_download_upload_and_reset(new_browser, open_dashboard, tmp_path):
+    dash = open_dashboard(new_browser())
+    dash.set_number("gas_moles", 20)
+    dash.wait_settled()
+    with dash.page.expect_download() as info:
+        dash.page.click("#btn-download")
+    saved = json.loads(open(info.value.path()).read())
+    assert saved["schema"] == "idsice-scenario/1" and saved["frame"]["gas_moles"] == 20
+    dash.page.click("#btn-reset")
+    dash.page.wait_for_function("document.querySelector('#num-gas_moles').value === '10'")
+    saved["frame"]["gas_moles"] = 5.5
+    saved["attitude"]["lqr"]["q_angle"] = 4.0
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(saved))
+    dash.page.set_input_files("#file-upload", str(path))
+    dash.page.wait_for_function("document.querySelector('#num-gas_moles').value === '5.5'")
+    dash.wait_settled()
+    assert dash.page.locator("#num-q_angle").input_value() == "4"
+    assert dash.page.locator("[data-testid=frame-status]").inner_text() == "FAIL"
+    # A bad file changes nothing and names the field.
+    saved["frame"]["gas_moles"] = -1
+    path.write_text(json.dumps(saved))
+    dash.page.set_input_files("#file-upload", str(path))
+    dash.page.wait_for_function("document.querySelector('#status').textContent.includes('frame.gas_moles')")
+    assert dash.page.locator("#num-gas_moles").input_value() == "5.5"
+
+
+def test_plot_exports(new_browser, open_dashboard):
+    dash = open_dashboard(new_browser())
+    dash.page.wait_for_function("document.querySelector('#plot-fig8').dataset.points > 0")
+    with dash.page.expect_download() as info:
+        dash.page.click("#plot-fig8 [data-export=csv]")
+    lines = open(info.value.path()).read().splitlines()
+    assert info.value.suggested_filename == "fig8-cd-altitude.csv"
+    assert lines[0] == '"altitude (km)","Cd (Eq. 28)"'
+    rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    assert rows[0, 0] == 150.0 and rows[-1, 0] == 1000.0 and np.all((rows[:, 1] > 2.0) & (rows[:, 1] < 2.6))
+    with dash.page.expect_download() as info:
+        dash.page.click("#plot-fig8 [data-export=png]")
+    assert info.value.suggested_filename == "fig8-cd-altitude.png"
+    assert open(info.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
