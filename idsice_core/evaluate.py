@@ -227,7 +227,8 @@ def evaluate_attitude(scenario: Scenario) -> dict:
 
     with _numerics("attitude"):
         case = attitude_case(scenario)
-        with _at("attitude"):
+        with _at("attitude", {"weights": "lqr", "horizon": "lqr.horizon", "failed": "failed_elements",
+                              "inertia_kgm2": "spacecraft.inertia_override_kgm2"}):
             result = simulate_attitude(case)
         s = result.series
         points = scenario.attitude.series_points
