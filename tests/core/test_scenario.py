@@ -86,6 +86,22 @@ def test_frame_defaults_are_the_core_material():
     assert frame.gas_moles == DEFAULT_GAS_MOLES
 
 
+def test_baseline_agrees_with_the_core_models_paper_constants():
+    from idsice_core.attitude import TABLE1_ALTITUDE_M, TABLE1_INITIAL_EULER_RAD, TABLE1_INITIAL_RATES_RAD_S
+    from idsice_core.lqr import LqrWeights
+    from idsice_core.motor import Motor
+
+    s = baseline_scenario()
+    assert s.attitude.altitude_km * 1e3 == TABLE1_ALTITUDE_M
+    assert [math.radians(v) for v in s.attitude.initial_euler_deg] == pytest.approx(TABLE1_INITIAL_EULER_RAD, rel=1e-15)
+    assert [math.radians(v) for v in s.attitude.initial_rates_deg_s] == pytest.approx(TABLE1_INITIAL_RATES_RAD_S, rel=1e-15)
+    motor = Motor()
+    assert (s.motor.rated_power_W, s.motor.rated_speed_rpm, s.motor.rated_torque_mNm, s.motor.step_deg) == (
+        motor.rated_power_W, motor.rated_speed_rpm, motor.rated_torque_mNm, motor.step_deg)
+    weights = LqrWeights()
+    assert (s.attitude.lqr.q_angle, s.attitude.lqr.q_rate, s.attitude.lqr.r) == (weights.q_angle, weights.q_rate, weights.r)
+
+
 def test_omitted_fields_take_the_baseline():
     assert Scenario().model_dump(exclude={"name", "description"}) == baseline_scenario().model_dump(exclude={"name", "description"})
     partial = load_scenario({"attitude": {"altitude_km": 400}})
