@@ -98,8 +98,12 @@ def lqr_infinite(D, E, Q, R) -> LqrGain:
     E = check_finite("E", E, error=ControlDesignError)
     n, m = E.shape
     q, r = check_weights(Q, R, n, m)
+    # R = L L^T: the inputs v = L^T u give R' = I and E' = E L^-T, the same Riccati solution
+    # (E R^-1 E^T = E' E'^T) but a far better scaled pencil (the paper's R is 1e12 I).
+    chol = np.linalg.cholesky(r)
+    e_scaled = np.linalg.solve(chol, E.T).T
     try:
-        k = scipy.linalg.solve_continuous_are(D, E, q, r)
+        k = scipy.linalg.solve_continuous_are(D, e_scaled, q, np.eye(m))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ControlDesignError(f"the algebraic Riccati equation has no stabilising solution for these weights ({exc})", parameter="weights") from exc
     k = 0.5 * (k + k.T)
