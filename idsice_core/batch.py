@@ -268,4 +268,95 @@ class _SizingBatch:
         return out
 
 
-_PART_BATCH: dict[str, Any] = {"sizing": _SizingBatch}
+# --- de-orbit ------------------------------------------------------------------------------
+def batch_integrator_settings():
+    """Integrator settings of the batched de-orbit (see :data:`BATCH_SETTINGS_OVERRIDES`)."""
+    from dataclasses import replace
+
+    from .orbit import DEFAULT_SETTINGS
+
+    return replace(DEFAULT_SETTINGS, **BATCH_SETTINGS_OVERRIDES)
+
+
+#: Changes to :data:`idsice_core.orbit.DEFAULT_SETTINGS` for the batched de-orbit, chosen
+#: for throughput while the re-entry time stays within 0.5 % of single evaluation
+#: (measured in bench/bench_batch.py and tests/core/test_batch.py).
+BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {}
+
+
+def _propagate_isolating(runs: list, settings) -> list:
+    """propagate_deorbit_batch over ``runs``; if the batch raises, split it in halves until
+    the run(s) that raise are alone (their result: None, redone by single evaluation)."""
+    from .orbit import propagate_deorbit_batch
+
+    try:
+        return propagate_deorbit_batch(runs, settings, record_series=False)
+    except (IdsiceError, ArithmeticError, ValueError):
+        if len(runs) == 1:
+            return [None]
+        half = len(runs) // 2
+        return _propagate_isolating(runs[:half], settings) + _propagate_isolating(runs[half:], settings)
+
+
+class _DeorbitBatch:
+    """De-orbit of many scenarios in one vectorised Cowell propagation (plus the spread runs)."""
+
+    @staticmethod
+    def applies(names: list[str]) -> bool:
+        return True
+
+    @staticmethod
+    def run(scenarios: list[Scenario], names: list[str]) -> list[dict | None]:
+        from dataclasses import replace
+
+        from .atmosphere import SpaceWeather
+
+        spread = [f for f in ev.SPREAD_F107 if f"deorbit.spread_reentry_s.f107_{f:g}" in names]
+        needs_main = any(not n.startswith("deorbit.spread_reentry_s.") for n in names)
+        cases, runs, where = [], [], []
+        for scenario in scenarios:
+            try:
+                case = ev.deorbit_case(scenario)
+            except IdsiceError:
+                cases.append(None)
+                where.append(None)
+                continue
+            cases.append(case)
+            first = len(runs)
+            if needs_main:
+                runs.append(case)
+            # as idsice_core.orbit.reentry_spread builds them: F10.7 = F10.7a = f, the case's Ap
+            runs.extend(replace(case, space_weather=SpaceWeather(f107=f, f107a=f, ap=case.space_weather.ap)) for f in spread)
+            where.append(first)
+        # identical runs (e.g. the spread of cases that differ only in F10.7) run once
+        unique: dict = {}
+        slot = [unique.setdefault(run, len(unique)) for run in runs]
+        distinct = _propagate_isolating(list(unique), batch_integrator_settings()) if unique else []
+        results = [distinct[k] for k in slot]
+        out: list[dict | None] = []
+        for case, first in zip(cases, where):
+            if case is None:
+                out.append(None)
+                continue
+            mine = results[first:first + int(needs_main) + len(spread)]
+            if any(r is None or r.status == "failed" for r in mine):
+                out.append(None)  # redone alone by evaluate(), which names the failure
+                continue
+            values: dict[str, Any] = {}
+            if needs_main:
+                main = mine[0]
+                values.update({
+                    "deorbit.reentry_s": main.reentry_s, "deorbit.reentered": bool(main.reentered),
+                    "deorbit.mass_kg": float(case.mass_kg), "deorbit.cd": float(case.cd), "deorbit.area_m2": float(case.area_m2),
+                })
+            for f, res in zip(spread, mine[int(needs_main):]):
+                values[f"deorbit.spread_reentry_s.f107_{f:g}"] = res.reentry_s
+            values = {n: (None if values[n] is None else values[n]) for n in names}
+            if any(isinstance(v, float) and not math.isfinite(v) for v in values.values()):
+                out.append(None)
+                continue
+            out.append(values)
+        return out
+
+
+_PART_BATCH: dict[str, Any] = {"sizing": _SizingBatch, "deorbit": _DeorbitBatch}

@@ -27,9 +27,10 @@ Axes
 
     Integer fields (``spacecraft.sail_count``) take sampled values rounded to the nearest
     integer. Every axis value given explicitly (the values, both ends of a range, the bounds
-    and centre of a distribution) is validated on the base scenario up front; a sampled
-    value outside the field's bounds, or a combination that the scenario rejects (perigee
-    above apogee), makes that case *failed* with the validation message, and the study goes on.
+    and centre of a distribution) is checked against its field's type and bounds up front;
+    a sampled value outside the field's bounds, or a combination that the scenario rejects
+    (perigee above apogee), makes that case *failed* with the validation message, and the
+    study goes on.
 
 Designs
     ``grid``: the full factorial of the axes' values and ranges, the first axis varying
@@ -405,9 +406,14 @@ class Study(_StudySection):
                 try:
                     Scenario.model_validate(apply_updates(base, {axis.path: value}))
                 except ValidationError as exc:
-                    item = describe_errors(exc)[0]
-                    loc = ("axes", i, "values", j) if axis.values is not None else ("axes", i, axis.kind)
-                    raise _error_at(loc, f"{axis.path} = {value!r} is not valid on the base scenario: {item['path']}: {item['msg']}", value) from None
+                    # Only the value's own bounds and type: a clash with another field
+                    # (perigee above apogee) may be resolved by another axis, and is
+                    # then a failed case of its own.
+                    own = [e for e in describe_errors(exc)
+                           if e["type"] != "inconsistent" and (e["path"] == axis.path or e["path"].startswith(axis.path + "."))]
+                    if own:
+                        loc = ("axes", i, "values", j) if axis.values is not None else ("axes", i, axis.kind)
+                        raise _error_at(loc, f"{axis.path} = {value!r} is not valid: {own[0]['msg']}", value) from None
         return self
 
     # --- size and cases --------------------------------------------------------------------
