@@ -214,6 +214,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=defaults.port, help=f"HTTP port (default {defaults.port})")
     p.add_argument("--viewer-port", type=int, default=defaults.viewer_port, help=f"viser port (default {defaults.viewer_port})")
     p.set_defaults(func=cmd_serve)
+
+    from app.sweep_cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 

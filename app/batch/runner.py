@@ -41,11 +41,15 @@ class JobDirectoryError(RuntimeError):
     """The directory belongs to another study or is unreadable."""
 
 
-def default_chunk_size(study: Study, workers: int = 1) -> int:
-    """Cases per chunk: enough chunks to keep ``workers`` busy and show progress, at most 500
-    (8 when a costly output is asked for)."""
+def default_chunk_size(study: Study) -> int:
+    """Cases per chunk: about 16 chunks (progress, and work for every worker), at most 500
+    per chunk (8 when a costly output is asked for).
+
+    It depends on the study alone: a chunk's cases are evaluated together, so the same
+    chunks on every backend give identical rows.
+    """
     cap = 8 if any(o.startswith(("attitude.", "sizing.max_torque_Nm.")) for o in study.outputs) else 500
-    return max(1, min(cap, math.ceil(study.n_cases / (4 * max(workers, 1)))))
+    return max(1, min(cap, math.ceil(study.n_cases / 16)))
 
 
 @dataclass(frozen=True)
@@ -60,7 +64,7 @@ class RunSummary:
 class StudyJob:
     """A study bound to its job directory (created, or reopened for resuming)."""
 
-    def __init__(self, directory: str | Path, study: Study | None = None, *, chunk_size: int | None = None, workers: int = 1) -> None:
+    def __init__(self, directory: str | Path, study: Study | None = None, *, chunk_size: int | None = None) -> None:
         self.directory = Path(directory)
         manifest_path = self.directory / "manifest.json"
         if manifest_path.exists():
@@ -77,7 +81,7 @@ class StudyJob:
             if study is None:
                 raise JobDirectoryError(f"{self.directory} is not a study job directory (no manifest.json)")
             self.study = study
-            self.chunk_size = int(chunk_size or default_chunk_size(study, workers))
+            self.chunk_size = int(chunk_size or default_chunk_size(study))
             self.directory.mkdir(parents=True, exist_ok=True)
             write_json_atomic(self.directory / "study.json", study.to_json_dict())
             write_json_atomic(manifest_path, {

@@ -1,0 +1,144 @@
+"""``idsice sweep STUDY.json --out results.csv|.parquet [--workers N] [--dask ADDRESS]``.
+
+Runs a batch study (:mod:`idsice_core.study`) and writes one row per case. Progress goes to
+stderr as a bar (redrawn in place on a terminal, a line per 10 % otherwise).
+
+Resuming: the finished chunks live in ``<out>.parts/`` while the sweep runs. After an
+interruption (Ctrl-C, a crash, a lost cluster) the same command picks up where it
+stopped and does not redo finished cases; ``--restart`` discards them. When every case is
+done the results are written atomically to ``--out`` and ``<out>.parts/`` is removed
+(``--keep-parts`` keeps it).
+
+Backends: ``--workers N`` (N > 1) runs a local process pool; ``--dask tcp://HOST:PORT``
+uses a running Dask scheduler, ``--dask local`` a ``LocalCluster`` on 127.0.0.1 with N
+workers (default 2). Results are identical whichever runs them.
+
+Exit codes: 0 done (failed cases are rows, not errors), 2 invalid study or arguments,
+1 any other failure (including an interruption).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
+
+
+class ProgressBar:
+    """A text progress bar on a stream: cases done, failed, rate and time left."""
+
+    def __init__(self, stream=None, width: int = 30, *, quiet: bool = False) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.quiet = quiet
+        self.start = time.perf_counter()
+        self.first_done: int | None = None
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last_decile = -1
+
+    def line(self, done: int, total: int, failed: int) -> str:
+        fraction = done / total if total else 1.0
+        filled = int(round(self.width * fraction))
+        elapsed = time.perf_counter() - self.start
+        fresh = done - (self.first_done or 0)
+        rate = fresh / elapsed if elapsed > 0 and fresh > 0 else 0.0
+        left = f", {(total - done) / rate:.0f} s left" if rate > 0 and done < total else ""
+        return (f"[{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f}% "
+                f"{done}/{total} cases, {failed} failed, {rate:.0f} cases/s{left}")
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if self.first_done is None:
+            self.first_done = done
+            self.start = time.perf_counter()
+        if self.quiet:
+            return
+        if self.tty:
+            self.stream.write("\r" + self.line(done, total, failed))
+            if done >= total:
+                self.stream.write("\n")
+        else:
+            decile = int(10 * done / total) if total else 10
+            if decile == self._last_decile and done < total:
+                return
+            self._last_decile = decile
+            self.stream.write(self.line(done, total, failed) + "\n")
+        self.stream.flush()
+
+
+def parts_directory(out: Path) -> Path:
+    """Where a sweep keeps its finished chunks: ``<out>.parts`` beside the output."""
+    return out.with_name(out.name + ".parts")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from idsice_core.study import load_study
+
+    from app.batch import JobDirectoryError, make_backend
+    from app.batch.results import result_format
+    from app.batch.runner import StudyJob
+
+    out = Path(args.out)
+    try:
+        result_format(out)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    for flag, value in (("--workers", args.workers), ("--chunk-size", args.chunk_size)):
+        if value is not None and value < 1:
+            print(f"error: {flag} must be at least 1, got {value}", file=sys.stderr)
+            return EXIT_INVALID
+    study = load_study(Path(args.study).read_bytes())  # ValidationError: exit 2 by app.cli.main
+    parts = parts_directory(out)
+    if args.restart and parts.exists():
+        shutil.rmtree(parts)
+    try:
+        job = StudyJob(parts, study, chunk_size=args.chunk_size)
+    except JobDirectoryError as exc:
+        print(f"error: {exc} (or pass --restart)", file=sys.stderr)
+        return EXIT_INVALID
+    done_before, _ = job.counts()
+    if done_before and not args.quiet:
+        print(f"resuming: {done_before} of {job.n_cases} cases already done in {parts}", file=sys.stderr)
+    bar = ProgressBar(quiet=args.quiet)
+    try:
+        backend = make_backend(workers=args.workers, dask=args.dask)
+    except Exception as exc:  # noqa: BLE001 - a backend that cannot start is a plain failure
+        print(f"error: cannot start the backend: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    try:
+        with backend:
+            summary = job.run(backend, progress=bar)
+    except KeyboardInterrupt:
+        done, _ = job.counts()
+        print(f"\ninterrupted: {done} of {job.n_cases} cases kept in {parts}; run the same command to resume", file=sys.stderr)
+        return EXIT_FAILURE
+    job.export(out)
+    if not args.keep_parts:
+        shutil.rmtree(parts, ignore_errors=True)
+    if not args.quiet:
+        rate = (summary.n_done - done_before) / summary.elapsed_s if summary.elapsed_s > 0 else 0.0
+        print(f"{summary.n_done} cases ({summary.n_failed} failed) in {summary.elapsed_s:.1f} s ({rate:.0f} cases/s) "
+              f"on {getattr(backend, 'name', 'backend')}; results written to {out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``idsice sweep`` on an argparse ``subparsers`` object; returns its parser."""
+    p = subparsers.add_parser(
+        "sweep", help="run a batch study (sweep or Monte Carlo) and write its results",
+        description="Run a batch study file (schema idsice-study/1); resumable, with a progress bar on stderr.",
+    )
+    p.add_argument("study", metavar="STUDY.json", help="the study file")
+    p.add_argument("--out", required=True, metavar="results.csv|.parquet", help="results file (format from its suffix)")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes (default 1: this process)")
+    p.add_argument("--dask", metavar="ADDRESS", help='Dask scheduler tcp://HOST:PORT, or "local" for a LocalCluster on 127.0.0.1')
+    p.add_argument("--chunk-size", type=int, default=None, metavar="K", help="cases per task (default: from the study size)")
+    p.add_argument("--restart", action="store_true", help="discard the finished cases of an interrupted run")
+    p.add_argument("--keep-parts", action="store_true", help="keep <out>.parts/ after the results are written")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+    return p
