@@ -51,7 +51,7 @@ class StuckElement:
             raise ConfigurationError(f"sail must be an integer in [0, n_sails - 1], got {self.sail!r}", parameter="failed.sail")
         if self.element not in (1, 2):
             raise ConfigurationError(f"element must be 1 (top, z=+l/2) or 2 (bottom, z=-l/2), got {self.element!r}", parameter="failed.element")
-        check_range("stuck_rad", self.stuck_rad, -2 * math.pi, 2 * math.pi, unit="rad", error=ConfigurationError)
+        check_range("failed.stuck_rad", self.stuck_rad, -2 * math.pi, 2 * math.pi, unit="rad", error=ConfigurationError)
 
     def index(self, n_sails: int) -> int:
         """Flat element index (frames convention); raises if the sail is out of range."""
@@ -136,8 +136,9 @@ class Allocation:
     """Result of one allocation.
 
     deltas_rad (2n,): allocated angles. torque_Nm (3,): torque they realise. residual_Nm (3,):
-    torque_Nm - commanded. saturated: the command was not reached while some angles sat on a
-    bound. at_bound (2n,) bool: free elements on an angle or rate bound. iterations:
+    torque_Nm - commanded. saturated: the command was not reached (beyond the torque the free
+    elements can make, or cut by a bound). at_bound (2n,) bool: free elements sitting on an
+    angle or rate bound. iterations:
     Gauss-Newton iterations used. converged: |residual| within tolerance. loads: the
     :class:`idsice_core.loads.Loads` at the allocated angles.
     """
@@ -394,7 +395,7 @@ class Allocator:
                 deltas, loads, residual, error, distance = trial, trial_loads, trial_residual, trial_error, trial_distance
         converged = error <= tol
         at_bound = ((deltas <= lo + 1e-12) | (deltas >= hi - 1e-12)) & self.free
-        return Allocation(deltas, loads.torque_Nm, residual, bool(not converged and at_bound.any()), at_bound, iterations, converged, loads)
+        return Allocation(deltas, loads.torque_Nm, residual, not converged, at_bound, iterations, converged, loads)
 
 
 def allocate(
