@@ -1,0 +1,273 @@
+"""Batch studies as background jobs: ``/api/v1/studies``.
+
+- ``POST /studies``: validate a study (``idsice-study/1``), queue it, answer 202 with its id.
+- ``GET /studies``: every job, newest first.
+- ``GET /studies/catalogue``: the outputs a study may ask for, the limits, the JSON Schema.
+- ``GET /studies/{id}``: state and progress (cases done, failed, cases/s).
+- ``GET /studies/{id}/results?format=json|csv``: the finished rows (in case order; partial
+  while the job runs), ``offset``/``limit`` to page.
+- ``DELETE /studies/{id}``: cancel (``purge=true`` also deletes its files).
+- ``POST /studies/{id}/resume``: run an interrupted or cancelled job on, keeping finished cases.
+
+Jobs run in one background thread per application (so jobs queue rather than compete),
+independent of the request that started them: a client that disconnects does not stop its
+job. Each job lives in its own directory (:class:`app.batch.runner.StudyJob`) under
+``<store_dir>/../studies`` (or ``settings.studies_dir`` if the settings define it), written
+atomically, so results survive the server; a job found ``running`` at start-up is shown as
+``interrupted`` and can be resumed.
+
+The backend is chosen by the environment: ``IDSICE_STUDY_WORKERS`` (worker processes,
+default the number of CPUs; 1 runs in the server process) and ``IDSICE_DASK_ADDRESS``
+(``tcp://HOST:PORT`` of a Dask scheduler, or ``local``), never by the client.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import threading
+import uuid
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends, HTTPException, Path as PathParam, Query, Request, Response, status
+
+from idsice_core.study import OUTPUTS, STUDY_LIMITS, Study, study_json_schema
+
+from app.batch import StudyJob, make_backend
+from app.batch.results import csv_text
+
+from .models import ErrorOut
+
+router = APIRouter(prefix="/studies", tags=["studies"])
+
+JOB_ID_PATTERN = re.compile(r"^[0-9a-f]{32}$")
+JobId = Annotated[str, PathParam(pattern=JOB_ID_PATTERN.pattern, description="job id (32 hexadecimal characters)")]
+_ERRORS = {422: {"model": ErrorOut, "description": "invalid study or limit exceeded; loc names the field"}}
+_ACTIVE = ("queued", "running")
+
+
+def studies_directory(settings) -> Path:
+    """Where study jobs are kept: ``settings.studies_dir`` if defined, else beside the scenario store."""
+    explicit = getattr(settings, "studies_dir", None)
+    return Path(explicit) if explicit else Path(settings.store_dir).parent / "studies"
+
+
+class StudyJobs:
+    """The study jobs of one application: a directory of job folders and one runner thread."""
+
+    def __init__(self, directory: Path, *, workers: int | None = None, dask: str | None = None) -> None:
+        self.directory = Path(directory)
+        self.workers = workers if workers is not None else (os.cpu_count() or 1)
+        self.dask = dask
+        self._lock = threading.Lock()
+        self._cancel: dict[str, threading.Event] = {}
+        self._runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="idsice-study")
+        self._mark_orphans()
+
+    @classmethod
+    def from_environment(cls, directory: Path) -> "StudyJobs":
+        workers = os.environ.get("IDSICE_STUDY_WORKERS")
+        return cls(directory, workers=int(workers) if workers else None, dask=os.environ.get("IDSICE_DASK_ADDRESS") or None)
+
+    def _mark_orphans(self) -> None:
+        for job_id in self.ids():
+            job = self.job(job_id)
+            if job.status().get("state") in _ACTIVE:
+                job.mark("interrupted", error="the server stopped while the job was queued or running")
+
+    # --- jobs --------------------------------------------------------------------------
+    def ids(self) -> list[str]:
+        if not self.directory.is_dir():
+            return []
+        return [p.name for p in self.directory.iterdir() if JOB_ID_PATTERN.fullmatch(p.name) and (p / "manifest.json").exists()]
+
+    def path_of(self, job_id: str) -> Path:
+        if not JOB_ID_PATTERN.fullmatch(job_id):
+            raise KeyError(job_id)
+        return self.directory / job_id
+
+    def job(self, job_id: str) -> StudyJob:
+        path = self.path_of(job_id)
+        if not (path / "manifest.json").exists():
+            raise KeyError(job_id)
+        return StudyJob(path)
+
+    def start(self, study: Study) -> str:
+        job_id = uuid.uuid4().hex
+        StudyJob(self.path_of(job_id), study)
+        self._queue(job_id)
+        return job_id
+
+    def _queue(self, job_id: str) -> None:
+        event = threading.Event()
+        with self._lock:
+            self._cancel[job_id] = event
+        self.job(job_id).mark("queued")
+        self._runner.submit(self._run, job_id, event)
+
+    def _run(self, job_id: str, cancel: threading.Event) -> None:
+        try:
+            job = self.job(job_id)
+            if cancel.is_set():
+                job.mark("cancelled")
+                return
+            try:
+                with make_backend(workers=self.workers, dask=self.dask) as backend:
+                    job.run(backend, cancel=cancel)
+            except Exception:  # noqa: BLE001 - the runner has recorded state "failed" and the reason
+                pass
+        except KeyError:
+            pass  # purged before it ran
+        finally:
+            with self._lock:
+                self._cancel.pop(job_id, None)
+
+    def cancel(self, job_id: str) -> None:
+        with self._lock:
+            event = self._cancel.get(job_id)
+        if event is not None:
+            event.set()
+            job = self.job(job_id)
+            if job.status().get("state") == "queued":
+                job.mark("cancelled")
+
+    def resume(self, job_id: str) -> None:
+        state = self.job(job_id).status().get("state")
+        if state in ("interrupted", "cancelled", "failed"):
+            self._queue(job_id)
+
+    def purge(self, job_id: str) -> None:
+        self.cancel(job_id)
+        shutil.rmtree(self.path_of(job_id), ignore_errors=True)
+
+
+_CREATE_LOCK = threading.Lock()
+
+
+def get_jobs(request: Request) -> StudyJobs:
+    """The application's :class:`StudyJobs`, created on first use."""
+    state = request.app.state
+    jobs = getattr(state, "study_jobs", None)
+    if jobs is None:
+        with _CREATE_LOCK:
+            jobs = getattr(state, "study_jobs", None)
+            if jobs is None:
+                jobs = StudyJobs.from_environment(studies_directory(state.settings))
+                state.study_jobs = jobs
+    return jobs
+
+
+JobsDep = Annotated[StudyJobs, Depends(get_jobs)]
+
+
+def _job_or_404(jobs: StudyJobs, job_id: str) -> StudyJob:
+    try:
+        return jobs.job(job_id)
+    except KeyError:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no study job with id {job_id}") from None
+
+
+def _describe(job_id: str, job: StudyJob) -> dict:
+    info = job.status()
+    return {
+        "id": job_id,
+        "name": job.study.name,
+        "state": info.get("state", "queued"),
+        "n_cases": job.n_cases,
+        "n_done": info.get("n_done", 0),
+        "n_failed": info.get("n_failed", 0),
+        "progress": info.get("progress", 0.0),
+        "cases_per_s": info.get("cases_per_s"),
+        "backend": info.get("backend"),
+        "error": info.get("error"),
+        "created_unix": info.get("created_unix"),
+        "updated_unix": info.get("updated_unix"),
+        "finished_unix": info.get("finished_unix"),
+        "axes": [{"path": a.path, "label": a.label or a.path} for a in job.study.axes],
+        "outputs": list(job.study.outputs),
+        "columns": job.study.columns(),
+        "urls": {"status": f"/api/v1/studies/{job_id}", "results": f"/api/v1/studies/{job_id}/results"},
+    }
+
+
+# --- routes ------------------------------------------------------------------------------------
+@router.post("", status_code=status.HTTP_202_ACCEPTED, responses=_ERRORS)
+def start_study(study: Study, jobs: JobsDep) -> dict:
+    """Validate the study and queue it; the job runs in the background. Answer: its id and status."""
+    job_id = jobs.start(study)
+    return _describe(job_id, jobs.job(job_id))
+
+
+@router.get("")
+def list_studies(jobs: JobsDep) -> list[dict]:
+    """Every study job, newest first (id, name, state, progress)."""
+    out = []
+    for job_id in jobs.ids():
+        try:
+            d = _describe(job_id, jobs.job(job_id))
+        except (KeyError, OSError, ValueError):
+            continue
+        out.append({k: d[k] for k in ("id", "name", "state", "n_cases", "n_done", "n_failed", "progress", "created_unix")})
+    return sorted(out, key=lambda d: d.get("created_unix") or 0.0, reverse=True)
+
+
+@router.get("/catalogue")
+def catalogue() -> dict:
+    """What a study may contain: the outputs (with units), the size limits and the JSON Schema."""
+    return {
+        "outputs": {name: {"unit": unit, "description": text} for name, (unit, text) in OUTPUTS.items()},
+        "limits": dict(STUDY_LIMITS),
+        "schema": study_json_schema(),
+    }
+
+
+@router.get("/{job_id}", responses={404: {"description": "no such job"}})
+def study_status(job_id: JobId, jobs: JobsDep) -> dict:
+    """State (queued, running, done, cancelled, failed, interrupted) and progress of a job."""
+    return _describe(job_id, _job_or_404(jobs, job_id))
+
+
+@router.get("/{job_id}/results", responses={404: {"description": "no such job"}, 200: {"content": {"text/csv": {}}}})
+def study_results(
+    job_id: JobId,
+    jobs: JobsDep,
+    format: Annotated[Literal["json", "csv"], Query(description="json (columns + rows) or csv")] = "json",
+    offset: Annotated[int, Query(ge=0, le=STUDY_LIMITS["cases_max"], description="first row")] = 0,
+    limit: Annotated[int, Query(ge=1, le=STUDY_LIMITS["cases_max"], description="largest number of rows")] = STUDY_LIMITS["cases_max"],
+):
+    """The finished rows in case order (all of them once the job is done)."""
+    job = _job_or_404(jobs, job_id)
+    state = job.status().get("state")
+    columns = job.study.columns()
+    rows = job.rows()[offset:offset + limit]
+    if format == "csv":
+        return Response(csv_text(columns, rows), media_type="text/csv", headers={
+            "Content-Disposition": f'attachment; filename="study-{job_id[:12]}.csv"', "X-Study-State": str(state),
+        })
+    return {"id": job_id, "state": state, "n_cases": job.n_cases, "offset": offset, "columns": columns,
+            "rows": [[r.get(c) for c in columns] for r in rows]}
+
+
+@router.delete("/{job_id}", responses={404: {"description": "no such job"}})
+def cancel_study(
+    job_id: JobId, jobs: JobsDep,
+    purge: Annotated[bool, Query(description="also delete the job's files")] = False,
+):
+    """Cancel a queued or running job (finished cases are kept unless ``purge``)."""
+    job = _job_or_404(jobs, job_id)
+    if purge:
+        jobs.purge(job_id)
+        return Response(status_code=status.HTTP_204_NO_CONTENT)
+    jobs.cancel(job_id)
+    return _describe(job_id, job)
+
+
+@router.post("/{job_id}/resume", status_code=status.HTTP_202_ACCEPTED, responses={404: {"description": "no such job"}})
+def resume_study(job_id: JobId, jobs: JobsDep) -> dict:
+    """Queue an interrupted, cancelled or failed job again; finished cases are not redone."""
+    job = _job_or_404(jobs, job_id)
+    jobs.resume(job_id)
+    return _describe(job_id, job)
