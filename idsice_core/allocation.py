@@ -70,7 +70,8 @@ class AllocationSettings:
     face-on through edge-on). bias_pull: pull towards the operating point per iteration, in
     [0, 1], in the 1 Hz closed loop (the null-space part of the angles decays by this
     fraction per period). max_iterations: loads evaluations per allocation. tolerance_rel: stop when
-    |residual| <= tolerance_rel * max(|M_cmd|, torque_floor_Nm); tracking_tolerance_rel is the
+    |residual| <= tolerance_rel * max(|M_cmd|, torque_floor_Nm) (None = 1e-6 q A (a + n w),
+    ~6e-9 N m at 500 km); tracking_tolerance_rel is the
     same for one period of the closed loop, where the next period corrects what is left. damping_rel: Levenberg
     damping relative to the mean squared Jacobian row norm. max_step_rad: trust region of
     one Gauss-Newton step (largest element change), rad.
@@ -82,7 +83,7 @@ class AllocationSettings:
     max_iterations: int = 30
     tolerance_rel: float = 1e-3
     tracking_tolerance_rel: float = 0.01
-    torque_floor_Nm: float = 1e-12
+    torque_floor_Nm: float | None = None
     damping_rel: float = 1e-8
     max_step_rad: float = 0.25
 
@@ -98,7 +99,8 @@ class AllocationSettings:
             raise ConfigurationError(f"max_iterations must be an integer in [1, 100], got {self.max_iterations!r}", parameter="max_iterations")
         check_range("tolerance_rel", self.tolerance_rel, 0.0, 1.0, low_inclusive=False, error=ConfigurationError)
         check_range("tracking_tolerance_rel", self.tracking_tolerance_rel, 0.0, 1.0, low_inclusive=False, error=ConfigurationError)
-        check_range("torque_floor_Nm", self.torque_floor_Nm, 0.0, 1.0, low_inclusive=False, unit="N m", error=ConfigurationError)
+        if self.torque_floor_Nm is not None:
+            check_range("torque_floor_Nm", self.torque_floor_Nm, 0.0, 1.0, low_inclusive=False, unit="N m", error=ConfigurationError)
         check_range("damping_rel", self.damping_rel, 0.0, 1.0, error=ConfigurationError)
         check_range("max_step_rad", self.max_step_rad, 0.0, math.pi, low_inclusive=False, unit="rad", error=ConfigurationError)
 
@@ -219,7 +221,10 @@ class Allocator:
         self.plain = not (self.any_stuck or self.rate_limited or self.step)
         self.mid, self.half_width = 0.5 * (float(lo) + float(hi)), 0.5 * (float(hi) - float(lo))
         self.tracking_tol2 = settings.tracking_tolerance_rel**2
-        self.floor2 = settings.torque_floor_Nm**2
+        # tolerances never go below a millionth of the sails' torque scale q A (a + n w)
+        scale = flow.dynamic_pressure_Pa * config.total_sail_area_m2 * config.frame_width_m
+        self.floor = settings.torque_floor_Nm if settings.torque_floor_Nm is not None else max(1e-6 * scale, 1e-300)
+        self.floor2 = self.floor**2
 
     def loads(self, deltas: np.ndarray, flow_body: np.ndarray) -> Loads:
         """Loads at ``deltas`` for the flow r1_b (the analytic-Jacobian core call)."""
@@ -292,7 +297,7 @@ class Allocator:
 
     def tolerance(self, target: np.ndarray) -> float:
         """Residual tolerance for ``target``, N m."""
-        return self.settings.tolerance_rel * max(math.sqrt(float(target @ target)), self.settings.torque_floor_Nm)
+        return self.settings.tolerance_rel * max(math.sqrt(float(target @ target)), self.floor)
 
     def track(self, target: np.ndarray, flow_body: np.ndarray, previous: np.ndarray, predicted: Loads | None, max_iterations: int):
         """One control period of the closed loop: (angles, loads at them, loads evaluations, within tolerance).
@@ -382,16 +387,28 @@ class Allocator:
                 break
             deltas, loads, residual, error = trial, trial_loads, trial_residual, trial_error
         if polish and error <= tol:
+            # move towards the operating point, restore the torque with up to three Newton
+            # corrections, keep the move if it got closer; halve the pull when it did not
             distance = float(np.abs(deltas - self.reference).sum())
-            while iterations < limit:
-                trial = self.step_towards(deltas, loads.torque_jacobian, loads.torque_Nm, target, lo, hi, 1.0)
+            pull = 1.0
+            while iterations < limit and pull >= 1.0 / 16:
+                trial = self.step_towards(deltas, loads.torque_jacobian, loads.torque_Nm, target, lo, hi, pull)
                 trial_loads = self.loads(trial, flow_body)
                 iterations += 1
                 trial_residual = trial_loads.torque_Nm - target
                 trial_error = math.sqrt(float(trial_residual @ trial_residual))
+                for _ in range(3):
+                    if trial_error <= tol or iterations >= limit:
+                        break
+                    trial = self.step_towards(trial, trial_loads.torque_jacobian, trial_loads.torque_Nm, target, lo, hi, 0.0)
+                    trial_loads = self.loads(trial, flow_body)
+                    iterations += 1
+                    trial_residual = trial_loads.torque_Nm - target
+                    trial_error = math.sqrt(float(trial_residual @ trial_residual))
                 trial_distance = float(np.abs(trial - self.reference).sum())
-                if trial_error > tol or trial_distance >= distance * (1 - 1e-6):
-                    break
+                if trial_error > tol or trial_distance >= distance * (1 - 1e-4):
+                    pull *= 0.5
+                    continue
                 deltas, loads, residual, error, distance = trial, trial_loads, trial_residual, trial_error, trial_distance
         converged = error <= tol
         at_bound = ((deltas <= lo + 1e-12) | (deltas >= hi - 1e-12)) & self.free

@@ -83,7 +83,7 @@ class AttitudeCase:
     period. weights: LQR weights. horizon: "infinite" (algebraic Riccati) or "finite"
     (Eq. 33 with K(duration) = 0, the paper's). failed: StuckElement items. motor: Table 2.
     allocation: allocator settings. initial_deltas_rad (2n,): element angles at t = 0
-    (None = the allocator's operating point). closed_loop_iterations: loads evaluations
+    (None = the allocator's operating point, re-trimmed to zero torque around stuck elements). closed_loop_iterations: loads evaluations
     allowed per control period.
     """
 
@@ -299,7 +299,13 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     allocator = Allocator(case.config, case.flow, case.surface, failed=case.failed, motor=case.motor, period_s=period, settings=case.allocation)
     start = initial_state(case.initial_euler_rad, case.initial_rates_rad_s, w0)
     state = tuple(float(v) for v in start.as_vector())
-    deltas = allocator.start(case.initial_deltas_rad)
+    if case.initial_deltas_rad is None:
+        # the operating point, re-trimmed for zero torque when stuck elements sit elsewhere
+        deltas = allocator.start(None)
+        if allocator.any_stuck:
+            deltas = allocator.solve(np.zeros(3), np.array([-1.0, 0.0, 0.0]), deltas, max_iterations=200).deltas_rad
+    else:
+        deltas = allocator.start(case.initial_deltas_rad)
     limit = case.closed_loop_iterations
 
     x_hist, u_hist, m_hist, f_hist, r_hist, d_hist = [], [], [], [], [], []
