@@ -8,12 +8,19 @@ Exit codes: 0 success, 2 invalid input (the message names the field), 1 any othe
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from pathlib import Path
+import os
 
-from idsice_core.errors import IdsiceError, NumericalError
+# IDSICE's matrices are tiny (3x8 Jacobians, 6x6 Riccati): OpenBLAS threads only contend with
+# each other and with the server's request threads (measured 5-8x slower sizing on a busy
+# 2-core machine). One BLAS thread per Python thread, set before numpy is first imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from idsice_core.errors import IdsiceError, NumericalError  # noqa: E402
 
 EXIT_OK, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 

@@ -12,11 +12,14 @@ Usage: python bench/bench_api.py [--repeats N]
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as `idsice serve` does (app/cli.py), before numpy loads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 

@@ -349,6 +349,7 @@ def evaluate_lifetime(scenario: Scenario) -> dict:
             "days": result.days,
             "reentered": result.reentered,
             "method": result.method,
+            "message": result.message,
             "compliance": {"rule_25y": result.compliance.rule_25y, "rule_5y": result.compliance.rule_5y},
         })
 

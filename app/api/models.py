@@ -121,14 +121,19 @@ class DeorbitOut(_Out):
 
 
 class ComplianceOut(_Out):
-    rule_25y: bool
-    rule_5y: bool
+    """Debris-mitigation rules: True/False, or null when the search horizon is shorter than the rule."""
+
+    rule_25y: bool | None = Field(description="re-entry within 25 years (IADC, ISO 24113)")
+    rule_5y: bool | None = Field(description="re-entry within 5 years (FCC 22-74)")
 
 
 class LifetimeOut(_Out):
-    days: float | None
+    """Orbital lifetime (orbit-averaged drag handing over to Cowell), searched up to 100 years."""
+
+    days: float | None = Field(description="null if no re-entry within the search horizon")
     reentered: bool
     method: str
+    message: str
     compliance: ComplianceOut
 
 
