@@ -428,11 +428,13 @@ def allocate(
     period_s: float = 1.0,
     settings: AllocationSettings = AllocationSettings(),
     n_nodes: int | None = None,
+    polish: bool = True,
 ) -> Allocation:
     """Element angles that realise ``torque_cmd_Nm`` (3,) N m in S_b for the flow r1_b ``flow_body``.
 
     previous_deltas_rad (2n,): last period's angles, the warm start and the centre of the
     rate limit (None = the operating point). failed: StuckElement items held at their angle.
+    polish: after reaching the command, move along it towards the operating point.
     """
     target = check_finite("torque_cmd_Nm", torque_cmd_Nm, error=ConfigurationError)
     if target.shape != (3,):
@@ -442,4 +444,4 @@ def allocate(
         raise ConfigurationError(f"flow_body must be a unit 3-vector, got {flow_body!r}", parameter="flow_body")
     allocator = Allocator(config, flow, surface, failed=failed, motor=motor, period_s=period_s, settings=settings, n_nodes=n_nodes)
     previous = allocator.start(previous_deltas_rad)
-    return allocator.solve(target, r1, previous)
+    return allocator.solve(target, r1, previous, polish=polish)

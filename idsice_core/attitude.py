@@ -192,20 +192,19 @@ class AttitudeResult:
     max_deflection_rad: float = 0.0
 
 
-def settling_time(t_s, euler_rad, fraction: float = SETTLING_FRACTION) -> float | None:
+def settling_time(t_s, euler_rad, fraction: float = SETTLING_FRACTION, *, floor_rad: float = 1e-9) -> float | None:
     """Last time any |Euler angle| exceeds ``fraction`` of the largest initial |angle|, s.
 
     None if the last sample still exceeds it. If every initial angle is 0 the reference is
-    the largest |angle| of the run (0 if the attitude never moves).
+    the largest |angle| of the run. The band is never narrower than ``floor_rad`` (1e-9 rad,
+    integration round-off), so a run that never leaves the orbit frame settles at t_s[0].
     """
     t = np.asarray(t_s, float)
     e = np.abs(np.asarray(euler_rad, float))
     reference = float(e[0].max())
     if reference == 0.0:
         reference = float(e.max())
-        if reference == 0.0:
-            return 0.0
-    outside = np.nonzero((e > fraction * reference).any(axis=1))[0]
+    outside = np.nonzero((e > max(fraction * reference, floor_rad)).any(axis=1))[0]
     if outside.size == 0:
         return float(t[0])
     last = int(outside[-1])

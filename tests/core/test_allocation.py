@@ -100,8 +100,8 @@ def test_small_commands_deflect_little():
 
 def test_warm_start_converges_at_once():
     first = al.allocate(CONFIG, FLOW_500KM, np.array([2e-6, 1e-6, -3e-6]), NOMINAL)
-    again = al.allocate(CONFIG, FLOW_500KM, np.array([2e-6, 1e-6, -3e-6]), NOMINAL, previous_deltas_rad=first.deltas_rad)
-    assert again.iterations <= 1
+    again = al.allocate(CONFIG, FLOW_500KM, np.array([2e-6, 1e-6, -3e-6]), NOMINAL, previous_deltas_rad=first.deltas_rad, polish=False)
+    assert again.iterations == 0 and again.converged
     assert np.allclose(again.deltas_rad, first.deltas_rad, atol=1e-6)
 
 

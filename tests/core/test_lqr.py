@@ -73,7 +73,10 @@ def test_riccati_residual_is_zero(jx, jy, fraction, q_rate, r):
     weights = lqr.LqrWeights(q_angle=1.0, q_rate=q_rate, r=r)
     gain = lqr.lqr_infinite(model.D, model.E, weights.Q, weights.R)
     residual = lqr.riccati_residual(model.D, model.E, weights.Q, weights.R, gain.K)
-    assert np.abs(residual).max() <= 1e-8 * np.abs(weights.Q).max()
+    k, d, e = gain.K, model.D, model.E
+    terms = [k @ d, d.T @ k, k @ e @ np.linalg.solve(weights.R, e.T @ k), weights.Q]
+    scale = max(np.abs(t).max() for t in terms)
+    assert np.abs(residual).max() <= 1e-10 * scale  # relative to the largest term of the ARE
     assert np.allclose(gain.K, gain.K.T)
     assert np.linalg.eigvalsh(gain.K).min() > 0
     assert np.all(gain.closed_loop_eigenvalues.real < 0)
