@@ -14,7 +14,7 @@ The paper claims the design tolerates element failures. For a set of stuck eleme
 4. optionally runs the closed loop (:func:`idsice_core.attitude.simulate_attitude`).
 
 A set "keeps three-axis authority" when the trim is reached, the rank is 3 and every signed
-axis reaches at least ``required_Nm``.
+axis reaches more than 0 and at least ``required_Nm`` (e.g. the LQR's peak command).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class AuthorityReport:
     torque Jacobian (3 x free) at the trim. singular_values_Nm_rad (3,). condition_number:
     largest / smallest singular value (inf below rank 3). envelope_Nm (2, 3): largest
     reachable torque along +axis (row 0) and -axis (row 1), N m (NaN if not computed).
-    three_axis: trim reached, rank 3, and every envelope entry >= required_Nm.
+    three_axis: trim reached, rank 3, and every envelope entry > 0 and >= required_Nm.
     """
 
     failed: tuple
@@ -96,7 +96,7 @@ def authority(
     settings: AllocationSettings = AllocationSettings(),
     required_Nm: float = 0.0,
     envelope: bool = True,
-    refinements: int = 6,
+    refinements: int = 8,
 ) -> AuthorityReport:
     """Three-axis authority with the stuck elements ``failed`` (see the module text).
 
@@ -123,7 +123,7 @@ def authority(
     env = np.full((2, 3), np.nan)
     if envelope:
         ceiling = 4.0 * flow.dynamic_pressure_Pa * config.total_sail_area_m2 * config.frame_width_m
-        first = max(scale * 0.05, 1e-12)
+        first = max(scale * 1e-3, 1e-15)
         for row, sign in enumerate((1.0, -1.0)):
             for axis in range(3):
                 if not trim_ok or rank < 3:
@@ -132,7 +132,7 @@ def authority(
                 direction = np.zeros(3)
                 direction[axis] = sign
                 env[row, axis] = _reach(allocator, direction, trim.deltas_rad, first, ceiling, refinements)
-    keeps = bool(trim_ok and rank == 3 and (not envelope or float(np.min(env)) >= required))
+    keeps = bool(trim_ok and rank == 3 and (not envelope or float(np.min(env)) >= max(required, 1e-300)))
     return AuthorityReport(failed, trim.deltas_rad, trim_residual, rank, sv, condition, env, required, keeps)
 
 
