@@ -409,7 +409,8 @@ def reproduction_rows():
     linear = linear_response(case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s,
                              duration_s=case.duration_s, weights=case.weights, horizon="finite")
     closed = simulate_attitude(case)
-    yaw = simulate_attitude(yaw_maneuver_case(flow=case.flow))
+    # conservative: start edge-on (OF), so the 2 deg trim set-up (~0.025 J) is counted too
+    yaw = simulate_attitude(yaw_maneuver_case(flow=case.flow, initial_deltas_rad=case.config.mode_deltas("OF")))
     return [
         ReproRow("attitude_settle_s", "Euler angles within 1 % of 1 deg, linear model + LQR (Table 1, finite horizon)",
                  "< 1500", linear.settle_s, "s", "Table 1, Fig. 9"),
@@ -419,6 +420,6 @@ def reproduction_rows():
                  "< 1500", closed.settle_s, "s", "Fig. 9, Fig. 11 (beyond the paper)"),
         ReproRow("closed_loop_torque_error_rel", "max |realised - commanded torque| / max |commanded|, closed loop",
                  None, closed.torque_error_rel, "-", "Fig. 10 vs Fig. 11 (beyond the paper)"),
-        ReproRow("yaw_maneuver_energy_J", "motor energy, yaw 1 deg -> 0 deg (E = P sum|d delta| / omega_rated)",
+        ReproRow("yaw_maneuver_energy_J", "motor energy, yaw 1 deg -> 0 deg from edge-on incl. the trim set-up (E = P sum|d delta| / omega_rated)",
                  0.6353, yaw.energy_J, "J", "Section 4.1, Table 2"),
     ]

@@ -33,6 +33,7 @@ SECTIONS = [
     "idsice_core.environment:reproduction_rows",
     "idsice_core.authority:reproduction_rows",
     "idsice_core.frame:reproduction_rows",
+    "idsice_core.attitude:reproduction_rows",
 ]
 
 
