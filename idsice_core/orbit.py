@@ -1,0 +1,1085 @@
+"""Cowell propagation of the de-orbit: two-body + J2 + drag in co-rotating air (Eq. 28).
+
+Frames and conventions
+----------------------
+ECI
+    Earth-centred inertial, z along the Earth's rotation axis, x towards the equinox of
+    date. Precession, nutation and polar motion are neglected and UT1 = UTC: at the
+    metre level over days these move where the air is, not how dense it is.
+Earth rotation
+    The Greenwich sidereal angle is GMST (IAU 1982, Vallado Eq. 3-47) at the case's epoch,
+    then advances at ``OMEGA_EARTH``: ECEF = Rz(theta_g(t)) ECI.
+Where NRLMSIS is evaluated
+    At the GEODETIC latitude and longitude and the geodetic altitude above the WGS-84
+    ellipsoid (Heikkinen's closed form, exact to rounding), at the epoch plus the elapsed
+    time, so local time and season follow from the date. The terminal event uses the
+    same geodetic altitude.
+Orbit elements
+    ``perigee_alt_m`` and ``apogee_alt_m`` are radii minus the equatorial radius
+    ``R_EARTH`` (the usual convention of orbit elements; at the Table 3 inclination of 9°
+    they differ from geodetic heights by at most 0.5 km). Elements are osculating at
+    the epoch.
+
+Forces
+------
+``a = -mu r / r^3 + a_J2 + a_drag`` with ``a_drag = -1/2 rho (Cd A / m) |v_rel| v_rel``
+(Eq. 28) and ``v_rel = v - omega_E x r``, the velocity relative to air that turns with the
+Earth (physics.md section 1). Cd and A are constant over a run; :func:`ballistic_properties`
+gives them per mode from the free-molecular model.
+
+Integrator and tolerance
+------------------------
+Gauss-Legendre collocation (an implicit Runge-Kutta-Nystrom method of order 2s, s = 8
+nodes by default, symplectic) solved by fixed-point iteration. Every iteration evaluates
+the forces at all nodes of a step, of every case of a batch, in one numpy pass, so the
+density costs one NRLMSIS call per step for all cases together:
+
+* NRLMSIS is evaluated at each node's geodetic position with an altitude stencil of
+  +-``density_stencil_m``; later iterates, which move the nodes by metres, interpolate
+  log(rho) quadratically in altitude. A node that moves more than
+  ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
+  density was evaluated gets a fresh NRLMSIS evaluation, so the density used is that of
+  the converged node to well below 1e-4 (horizontal gradients of NRLMSIS are below
+  1e-4 per km).
+* Iterations stop when no node moves by more than ``iteration_rtol`` times the radius.
+* The step is the smallest of a fraction of the osculating period, a fraction of the drag
+  time v/|a_drag| and a fraction of the time H/|dh/dt| to cross one density scale
+  height. A step whose iteration does not converge is halved and redone.
+* Re-entry is the first time the geodetic altitude reaches ``end_alt_m``, found on the
+  collocation polynomial (bisection to 1e-5 of a step).
+
+With the default :class:`IntegratorSettings` the re-entry time of the Table 3 case
+changes by less than 0.05 % when every step fraction is halved (tests check < 0.5 %); the
+energy of a drag-free orbit is kept to 1e-10 over 10 revolutions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from datetime import datetime
+from functools import lru_cache
+from typing import Literal, Sequence
+
+import numpy as np
+
+from . import atmosphere as _atmosphere
+from .aero import FlowCondition, SurfaceModel, plate_drag_coefficient
+from .constants import (
+    FLATTENING_EARTH,
+    J2_EARTH,
+    MU_EARTH,
+    OMEGA_EARTH,
+    R_EARTH,
+    SECONDS_PER_DAY,
+    SECONDS_PER_JULIAN_YEAR,
+)
+from .environment import DEFAULT_EPOCH
+from .errors import NumericalError, OrbitError, check_finite, check_positive, check_range
+from .geometry import Configuration, Mode
+from .solar import SolarCycle, SpaceWeather, check_space_weather, profile_indices, profile_parameters
+
+AtmosphereName = Literal["nrlmsis2.1", "exponential"]
+ATMOSPHERES = ("nrlmsis2.1", "exponential")
+
+#: Highest perigee or apogee altitude accepted, m.
+MAX_ORBIT_ALT_M = 100_000e3
+#: Range of the terminal (end) altitude, m.
+END_ALT_RANGE_M = (60e3, 400e3)
+#: Longest run accepted, s (200 Julian years).
+MAX_DURATION_S = 200.0 * SECONDS_PER_JULIAN_YEAR
+#: Default limit of a Cowell run, s (60 days).
+DEFAULT_MAX_DURATION_S = 60.0 * SECONDS_PER_DAY
+#: Top of the atmosphere models, m; above it log(rho) continues with the scale height below.
+ATMOSPHERE_TOP_M = 1000e3
+#: Before NRLMSIS is called, the nodes are converged with the drag guessed to this fraction of
+#: ``density_refresh_m``.
+PREDICTOR_TOLERANCE_FRACTION = 0.1
+#: A fixed-point correction larger than this fraction of the radius means the iteration
+#: diverges: the step is halved at once.
+DIVERGENCE_FRACTION = 0.01
+#: Scale height continuing the density above ATMOSPHERE_TOP_M, m (Vallado Table 8-4, 1000 km band).
+TOP_SCALE_HEIGHT_M = 268e3
+
+_E2 = FLATTENING_EARTH * (2.0 - FLATTENING_EARTH)  # first eccentricity squared (WGS-84)
+_B_AXIS = R_EARTH * (1.0 - FLATTENING_EARTH)  # polar semi-axis
+_J2000_NS = np.datetime64("2000-01-01T12:00:00", "ns")
+
+
+# --- epochs, Earth rotation, geodetic coordinates -------------------------------------------
+def parse_epoch(epoch, name: str = "epoch") -> np.datetime64:
+    """``epoch`` (datetime64, ISO 8601 string or datetime, UTC) as datetime64[ns].
+
+    Raises :class:`OrbitError` naming ``name`` when it cannot be parsed.
+    """
+    try:
+        if isinstance(epoch, datetime) and epoch.tzinfo is not None:
+            epoch = epoch.replace(tzinfo=None) - epoch.utcoffset()
+        if isinstance(epoch, str) and epoch.endswith("Z"):
+            epoch = epoch[:-1]
+        value = np.datetime64(epoch, "ns")
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise OrbitError(f"{name} must be a UTC date-time such as '2019-01-01T00:00:00', got {epoch!r}", parameter=name) from exc
+    if np.isnat(value):
+        raise OrbitError(f"{name} must be a UTC date-time such as '2019-01-01T00:00:00', got {epoch!r}", parameter=name)
+    return value
+
+
+def gmst_rad(time) -> np.ndarray:
+    """Greenwich mean sidereal time, rad in [0, 2 pi), IAU 1982 (Vallado Eq. 3-47), UT1 = UTC."""
+    t = np.asarray(time, dtype="datetime64[ns]")
+    days = (t - _J2000_NS).astype(np.int64) / (SECONDS_PER_DAY * 1e9)
+    centuries = days / 36525.0
+    deg = 280.46061837 + 360.98564736629 * days + 0.000387933 * centuries**2 - centuries**3 / 38710000.0
+    return np.radians(np.mod(deg, 360.0))
+
+
+def geodetic_from_cylindrical(p, z):
+    """Geodetic latitude (rad) and altitude (m) above WGS-84 from p = sqrt(x^2 + y^2) and z.
+
+    Heikkinen's closed form (1982; Zhu 1993), exact to rounding for any point outside a
+    small region around the Earth's centre. The same in ECI and ECEF, since it does not
+    depend on longitude.
+    """
+    p = np.asarray(p, float)
+    z = np.asarray(z, float)
+    a, b, e2 = R_EARTH, _B_AXIS, _E2
+    ep2 = (a * a - b * b) / (b * b)
+    z2 = z * z
+    big_f = 54.0 * b * b * z2
+    g = p * p + (1.0 - e2) * z2 - e2 * (a * a - b * b)
+    c = e2 * e2 * big_f * p * p / (g * g * g)
+    s = np.cbrt(1.0 + c + np.sqrt(c * c + 2.0 * c))
+    k = s + 1.0 + 1.0 / s
+    pp = big_f / (3.0 * k * k * g * g)
+    q = np.sqrt(1.0 + 2.0 * e2 * e2 * pp)
+    r0 = -pp * e2 * p / (1.0 + q) + np.sqrt(0.5 * a * a * (1.0 + 1.0 / q) - pp * (1.0 - e2) * z2 / (q * (1.0 + q)) - 0.5 * pp * p * p)
+    pe = p - e2 * r0
+    u = np.sqrt(pe * pe + z2)
+    v = np.sqrt(pe * pe + (1.0 - e2) * z2)
+    z0 = b * b * z / (a * v)
+    altitude = u * (1.0 - b * b / (a * v))
+    latitude = np.arctan2(z + ep2 * z0, p)
+    return latitude, altitude
+
+
+def geodetic_from_eci(r_eci_m, t_s, epoch=DEFAULT_EPOCH):
+    """Geodetic latitude (rad), longitude (rad, in [-pi, pi)) and altitude (m) of ECI points.
+
+    ``r_eci_m`` (..., 3) at ``t_s`` seconds after ``epoch`` (broadcast against r's leading
+    axes). The longitude is the right ascension minus the Greenwich sidereal angle.
+    """
+    r = np.asarray(r_eci_m, float)
+    theta = gmst_rad(parse_epoch(epoch)) + OMEGA_EARTH * np.asarray(t_s, float)
+    lat, alt = geodetic_from_cylindrical(np.hypot(r[..., 0], r[..., 1]), r[..., 2])
+    lon = np.mod(np.arctan2(r[..., 1], r[..., 0]) - theta + np.pi, 2.0 * np.pi) - np.pi
+    return lat, lon, alt
+
+
+def _geodetic_up(latitude, right_ascension):
+    """Unit normal of the ellipsoid (local geodetic vertical) in ECI, shape (..., 3)."""
+    cl = np.cos(latitude)
+    return np.stack([cl * np.cos(right_ascension), cl * np.sin(right_ascension), np.sin(latitude)], axis=-1)
+
+
+# --- orbit elements -----------------------------------------------------------------------------
+def state_from_elements(semi_major_axis_m, eccentricity, inclination_rad, raan_rad, arg_perigee_rad, true_anomaly_rad, mu: float = MU_EARTH):
+    """ECI position (m) and velocity (m/s), each (..., 3), of Keplerian elements (vectorised)."""
+    a, e, inc, raan, argp, nu = np.broadcast_arrays(*(np.asarray(x, float) for x in (
+        semi_major_axis_m, eccentricity, inclination_rad, raan_rad, arg_perigee_rad, true_anomaly_rad)))
+    p = a * (1.0 - e * e)
+    radius = p / (1.0 + e * np.cos(nu))
+    u = argp + nu
+    cu, su = np.cos(u), np.sin(u)
+    co, so = np.cos(raan), np.sin(raan)
+    ci, si = np.cos(inc), np.sin(inc)
+    # unit vectors along r and along the transverse direction (Vallado Eq. 2-99 rotation)
+    rhat = np.stack([co * cu - so * su * ci, so * cu + co * su * ci, su * si], axis=-1)
+    that = np.stack([-co * su - so * cu * ci, -so * su + co * cu * ci, cu * si], axis=-1)
+    sq = np.sqrt(mu / p)
+    vr = sq * e * np.sin(nu)
+    vt = sq * (1.0 + e * np.cos(nu))
+    return radius[..., None] * rhat, vr[..., None] * rhat + vt[..., None] * that
+
+
+@dataclass(frozen=True)
+class OsculatingElements:
+    """Osculating Keplerian elements of ECI states (arrays of the states' leading shape).
+
+    Angles in rad; ``perigee_alt_m`` and ``apogee_alt_m`` are radii minus R_EARTH.
+    """
+
+    semi_major_axis_m: np.ndarray
+    eccentricity: np.ndarray
+    inclination_rad: np.ndarray
+    raan_rad: np.ndarray
+    arg_perigee_rad: np.ndarray
+    true_anomaly_rad: np.ndarray
+
+    @property
+    def perigee_alt_m(self) -> np.ndarray:
+        return self.semi_major_axis_m * (1.0 - self.eccentricity) - R_EARTH
+
+    @property
+    def apogee_alt_m(self) -> np.ndarray:
+        return self.semi_major_axis_m * (1.0 + self.eccentricity) - R_EARTH
+
+
+def elements_from_state(r_m, v_m_s, mu: float = MU_EARTH) -> OsculatingElements:
+    """Osculating elements of ECI states ``r_m``, ``v_m_s`` (..., 3) (Vallado Algorithm 9).
+
+    Circular or equatorial orbits get arg_perigee or raan 0 where they are undefined.
+    """
+    r = np.asarray(r_m, float)
+    v = np.asarray(v_m_s, float)
+    rn = np.linalg.norm(r, axis=-1)
+    h = np.cross(r, v)
+    hn = np.linalg.norm(h, axis=-1)
+    energy = 0.5 * np.sum(v * v, axis=-1) - mu / rn
+    a = -mu / (2.0 * energy)
+    evec = np.cross(v, h) / mu - r / rn[..., None]
+    e = np.linalg.norm(evec, axis=-1)
+    inc = np.arccos(np.clip(h[..., 2] / hn, -1.0, 1.0))
+    node = np.stack([-h[..., 1], h[..., 0], np.zeros_like(hn)], axis=-1)
+    nn = np.linalg.norm(node, axis=-1)
+    raan = np.mod(np.arctan2(node[..., 1], node[..., 0]), 2.0 * np.pi)
+    tiny = 1e-12
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nhat = np.where(nn[..., None] > tiny * hn[..., None], node / np.where(nn > 0, nn, 1.0)[..., None], np.array([1.0, 0.0, 0.0]))
+        ehat = np.where(e[..., None] > tiny, evec / np.where(e > 0, e, 1.0)[..., None], nhat)
+    hhat = h / hn[..., None]
+
+    def angle(from_vec, to_vec):
+        cosine = np.sum(from_vec * to_vec, axis=-1)
+        sine = np.sum(np.cross(from_vec, to_vec) * hhat, axis=-1)
+        return np.mod(np.arctan2(sine, cosine), 2.0 * np.pi)
+
+    argp = angle(nhat, ehat)
+    nu = angle(ehat, r / rn[..., None])
+    return OsculatingElements(a, e, inc, raan, argp, nu)
+
+
+@dataclass(frozen=True)
+class OrbitElements:
+    """Osculating elements at the epoch (SI; angles in rad).
+
+    perigee_alt_m, apogee_alt_m
+        Perigee and apogee radii minus R_EARTH, m. perigee <= apogee.
+    inclination_rad
+        In [0, pi]. Table 3: 9°.
+    raan_rad, arg_perigee_rad, true_anomaly_rad
+        Right ascension of the ascending node (from the ECI x axis), argument of perigee
+        and true anomaly at the epoch. Default 0: the run starts at perigee on the
+        ascending node.
+    """
+
+    perigee_alt_m: float
+    apogee_alt_m: float
+    inclination_rad: float
+    raan_rad: float = 0.0
+    arg_perigee_rad: float = 0.0
+    true_anomaly_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_range("perigee_alt_m", self.perigee_alt_m, 0.0, MAX_ORBIT_ALT_M, unit="m", error=OrbitError)
+        check_range("apogee_alt_m", self.apogee_alt_m, 0.0, MAX_ORBIT_ALT_M, unit="m", error=OrbitError)
+        if self.perigee_alt_m > self.apogee_alt_m:
+            raise OrbitError(
+                f"perigee_alt_m must not exceed apogee_alt_m ({self.apogee_alt_m:g} m), got {self.perigee_alt_m:g} m",
+                parameter="perigee_alt_m",
+            )
+        check_range("inclination_rad", self.inclination_rad, 0.0, math.pi, unit="rad", error=OrbitError)
+        for name in ("raan_rad", "arg_perigee_rad", "true_anomaly_rad"):
+            check_finite(name, getattr(self, name), error=OrbitError)
+
+    @property
+    def semi_major_axis_m(self) -> float:
+        return R_EARTH + 0.5 * (self.perigee_alt_m + self.apogee_alt_m)
+
+    @property
+    def eccentricity(self) -> float:
+        return 0.5 * (self.apogee_alt_m - self.perigee_alt_m) / self.semi_major_axis_m
+
+    @property
+    def period_s(self) -> float:
+        """Keplerian period 2 pi sqrt(a^3 / mu), s."""
+        return 2.0 * math.pi * math.sqrt(self.semi_major_axis_m**3 / MU_EARTH)
+
+    def state_eci(self) -> tuple[np.ndarray, np.ndarray]:
+        """ECI position (m) and velocity (m/s) at the epoch, each (3,)."""
+        return state_from_elements(self.semi_major_axis_m, self.eccentricity, self.inclination_rad, self.raan_rad,
+                                   self.arg_perigee_rad, self.true_anomaly_rad)
+
+
+#: Table 3 of the paper: apogee 685 km, perigee 330 km, inclination 9°.
+PAPER_TABLE3_ELEMENTS = OrbitElements(perigee_alt_m=330e3, apogee_alt_m=685e3, inclination_rad=math.radians(9.0))
+PAPER_TABLE3_MASS_KG = 2.0
+PAPER_TABLE3_AREA_M2 = 64.0
+PAPER_TABLE3_CD = 2.2
+
+
+# --- forces ---------------------------------------------------------------------------------------
+def gravity_acceleration(r_m, include_j2: bool = True) -> np.ndarray:
+    """Two-body plus J2 acceleration in ECI, m/s^2, of positions (..., 3) (Vallado Eq. 8-30)."""
+    r = np.asarray(r_m, float)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    r2 = x * x + y * y + z * z
+    k = -MU_EARTH / (r2 * np.sqrt(r2))
+    if not include_j2:
+        return k[..., None] * r
+    f = 1.5 * J2_EARTH * R_EARTH * R_EARTH / r2
+    z5 = 5.0 * z * z / r2
+    horizontal = k * (1.0 + f * (1.0 - z5))
+    return np.stack([horizontal * x, horizontal * y, k * z * (1.0 + f * (3.0 - z5))], axis=-1)
+
+
+def air_relative_velocity(r_m, v_m_s, corotating: bool = True) -> np.ndarray:
+    """Velocity relative to the air, v - omega_E x r (ECI, m/s), or v without co-rotation."""
+    v = np.asarray(v_m_s, float)
+    if not corotating:
+        return v
+    r = np.asarray(r_m, float)
+    return np.stack([v[..., 0] + OMEGA_EARTH * r[..., 1], v[..., 1] - OMEGA_EARTH * r[..., 0], v[..., 2]], axis=-1)
+
+
+def drag_acceleration(v_rel_m_s, density_kg_m3, ballistic_coefficient_m2_kg) -> np.ndarray:
+    """Drag acceleration -1/2 rho (Cd A / m) |v_rel| v_rel, m/s^2 (Eq. 28 divided by m).
+
+    ``ballistic_coefficient_m2_kg`` is Cd A / m, broadcast against the points' shape.
+    """
+    vr = np.asarray(v_rel_m_s, float)
+    speed = np.sqrt(np.sum(vr * vr, axis=-1))
+    return (-0.5 * np.asarray(density_kg_m3) * np.asarray(ballistic_coefficient_m2_kg) * speed)[..., None] * vr
+
+
+# --- ballistic properties per mode --------------------------------------------------------------------
+def ballistic_properties(config: Configuration, mode: Mode | str, surface: SurfaceModel = SurfaceModel(),
+                         flow: FlowCondition | None = None) -> tuple[float, float]:
+    """Drag coefficient and its reference area (m^2) of the spacecraft in a mode.
+
+    The free-molecular flat-plate model (Eq. 11, via :func:`aero.plate_drag_coefficient`,
+    with the surface's face model) at the flow's speed ratio and Tw/T:
+
+    * DO, OF, AC: the sails at the mode's preset element angles (DO face-on, OF and AC
+      edge-on, where both faces carry shear) plus the 1U flying face-on (front face
+      plus the shear on its four side faces). The reference area is the sails'
+      planform plus the cube's face, n l w + a^2 (64.01 m^2 for the paper's design).
+    * CS: the stowed 1U cube alone, flying face-on; reference area a^2.
+
+    The drag area Cd A is what the orbit feels; with the edge-on sails of OF it is about
+    15 % of DO's, not zero, because of the shear on both faces. ``flow`` defaults to
+    the circular orbit at 400 km in the baseline environment. The frame tubes are not
+    modelled.
+    """
+    if flow is None:
+        from .environment import flow_condition
+
+        flow = flow_condition(400e3, surface)
+    try:
+        mode = Mode(mode)
+    except ValueError as exc:
+        raise OrbitError(f"mode must be one of CS, OF, AC, DO, got {mode!r}", parameter="mode") from exc
+    s, tw_t = flow.speed_ratio, flow.wall_to_gas_temperature
+    a = config.cubesat_edge_m
+    # cube face-on: front face (Eq. 28) + shear of the four side faces at zero incidence
+    cube_cd = float(plate_drag_coefficient(0.0, s, tw_t, surface)) + 4.0 * float(
+        plate_drag_coefficient(0.5 * math.pi, s, tw_t, replace(surface, faces="one")))
+    cube_drag_area = cube_cd * a * a
+    if mode is Mode.CS:
+        return cube_cd, a * a
+    deltas = config.mode_deltas(mode).reshape(config.n_sails, 2)
+    sail_cd = plate_drag_coefficient(deltas.mean(axis=1), s, tw_t, surface)
+    drag_area = float(np.sum(sail_cd)) * config.sail_area_m2 + cube_drag_area
+    area = config.total_sail_area_m2 + a * a
+    return drag_area / area, area
+
+
+# --- the case ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """Tolerances of the Cowell integrator (module docstring).
+
+    nodes: Gauss-Legendre nodes per step (order 2 nodes). steps_per_revolution: the
+    longest step is the osculating period over this. drag_step_fraction: the step is at
+    most this times v/|a_drag|. scale_height_step_fraction: at most this times H/|dh/dt|.
+    iteration_rtol: fixed-point convergence, relative to the radius. max_iterations:
+    before a step is halved. density_stencil_m: altitude offset of the NRLMSIS stencil.
+    density_refresh_m: horizontal distance after which the density is re-evaluated.
+    min_step_s: smallest step before the case is declared failed.
+    """
+
+    nodes: int = 8
+    steps_per_revolution: float = 4.0
+    drag_step_fraction: float = 0.5
+    scale_height_step_fraction: float = 2.0
+    iteration_rtol: float = 1e-12
+    max_iterations: int = 30
+    density_stencil_m: float = 1000.0
+    density_refresh_m: float = 1000.0
+    min_step_s: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.nodes, (int, np.integer)) or not 2 <= self.nodes <= 16:
+            raise OrbitError(f"nodes must be an integer in [2, 16], got {self.nodes!r}", parameter="nodes")
+        check_range("steps_per_revolution", self.steps_per_revolution, 1.0, 1e4, error=OrbitError)
+        check_range("drag_step_fraction", self.drag_step_fraction, 0.0, 1.0, low_inclusive=False, error=OrbitError)
+        check_range("scale_height_step_fraction", self.scale_height_step_fraction, 0.0, 4.0, low_inclusive=False, error=OrbitError)
+        check_range("iteration_rtol", self.iteration_rtol, 1e-15, 1e-6, error=OrbitError)
+        if not isinstance(self.max_iterations, (int, np.integer)) or not 2 <= self.max_iterations <= 1000:
+            raise OrbitError(f"max_iterations must be an integer in [2, 1000], got {self.max_iterations!r}", parameter="max_iterations")
+        check_range("density_stencil_m", self.density_stencil_m, 1.0, 20e3, unit="m", error=OrbitError)
+        check_range("density_refresh_m", self.density_refresh_m, 0.0, 100e3, unit="m", error=OrbitError)
+        check_range("min_step_s", self.min_step_s, 1e-9, 10.0, unit="s", error=OrbitError)
+
+    def refined(self, factor: float = 2.0) -> "IntegratorSettings":
+        """The same settings with every step limit divided by ``factor`` (convergence studies)."""
+        return replace(self, steps_per_revolution=self.steps_per_revolution * factor,
+                       drag_step_fraction=self.drag_step_fraction / factor,
+                       scale_height_step_fraction=self.scale_height_step_fraction / factor)
+
+
+DEFAULT_SETTINGS = IntegratorSettings()
+
+
+@dataclass(frozen=True)
+class DeorbitCase:
+    """One de-orbit run (SI units).
+
+    elements
+        :class:`OrbitElements` at the epoch.
+    mass_kg, area_m2, cd
+        Mass, drag reference area and drag coefficient (Table 3: 2 kg, 64 m^2, 2.2).
+        :func:`ballistic_properties` gives cd and area for a mode.
+    space_weather
+        Constant :class:`SpaceWeather` or a :class:`~idsice_core.solar.SolarCycle`.
+    epoch
+        Start time, UTC (datetime64, ISO 8601 string or datetime); stored as datetime64[ns].
+    atmosphere
+        ``"nrlmsis2.1"`` (default) or ``"exponential"`` (Vallado's static table).
+    end_alt_m
+        Terminal geodetic altitude, m, in [60, 400] km (default 100 km).
+    max_duration_s
+        Longest run, s (default 60 days, at most 200 years); reaching it is a result
+        ("did not re-enter within N days"), not an error.
+    include_j2, corotating_atmosphere, include_drag
+        Force-model switches (all on by default; off for reference tests and for
+        drag-free mean-element averaging).
+    """
+
+    elements: OrbitElements
+    mass_kg: float
+    area_m2: float
+    cd: float = PAPER_TABLE3_CD
+    space_weather: SpaceWeather | SolarCycle = field(default_factory=SpaceWeather)
+    epoch: np.datetime64 | str = DEFAULT_EPOCH
+    atmosphere: AtmosphereName = "nrlmsis2.1"
+    end_alt_m: float = 100e3
+    max_duration_s: float = DEFAULT_MAX_DURATION_S
+    include_j2: bool = True
+    corotating_atmosphere: bool = True
+    include_drag: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.elements, OrbitElements):
+            raise OrbitError(f"elements must be OrbitElements, got {type(self.elements).__name__}", parameter="elements")
+        check_positive("mass_kg", self.mass_kg, unit="kg", error=OrbitError)
+        check_positive("area_m2", self.area_m2, unit="m^2", error=OrbitError)
+        check_range("cd", self.cd, 0.0, 20.0, low_inclusive=False, error=OrbitError)
+        check_space_weather(self.space_weather)
+        object.__setattr__(self, "epoch", parse_epoch(self.epoch))
+        if self.atmosphere not in ATMOSPHERES:
+            raise OrbitError(f'atmosphere must be "nrlmsis2.1" or "exponential", got {self.atmosphere!r}', parameter="atmosphere")
+        check_range("end_alt_m", self.end_alt_m, *END_ALT_RANGE_M, unit="m", error=OrbitError)
+        if self.elements.perigee_alt_m < self.end_alt_m:
+            raise OrbitError(
+                f"perigee_alt_m must be at or above end_alt_m ({self.end_alt_m:g} m), got {self.elements.perigee_alt_m:g} m",
+                parameter="perigee_alt_m",
+            )
+        check_range("max_duration_s", self.max_duration_s, 0.0, MAX_DURATION_S, low_inclusive=False, unit="s", error=OrbitError)
+
+    @property
+    def ballistic_coefficient_m2_kg(self) -> float:
+        """Cd A / m, m^2/kg (Table 3: 70.4)."""
+        return float(self.cd) * float(self.area_m2) / float(self.mass_kg)
+
+    @classmethod
+    def for_mode(cls, config: Configuration, mode: Mode | str, elements: OrbitElements, *,
+                 surface: SurfaceModel = SurfaceModel(), **kwargs) -> "DeorbitCase":
+        """The case of ``config`` in ``mode``: mass from the geometry, Cd and area from
+        :func:`ballistic_properties` at the flow of a circular orbit at the perigee altitude."""
+        from .environment import flow_condition
+
+        sw = kwargs.get("space_weather", SpaceWeather())
+        ref_weather = sw.at(0.0) if isinstance(sw, SolarCycle) else sw
+        ref_alt = min(max(elements.perigee_alt_m, 150e3), ATMOSPHERE_TOP_M)
+        flow = flow_condition(ref_alt, surface, ref_weather, model=kwargs.get("atmosphere", "nrlmsis2.1"),
+                              time=parse_epoch(kwargs.get("epoch", DEFAULT_EPOCH)))
+        cd, area = ballistic_properties(config, mode, surface, flow)
+        return cls(elements=elements, mass_kg=config.total_mass_kg, area_m2=area, cd=cd, **kwargs)
+
+
+def paper_table3_case(**overrides) -> DeorbitCase:
+    """Table 3 of the paper in the baseline environment (F10.7 = F10.7a = 150, Ap = 4,
+    NRLMSIS 2.1, epoch 2019-01-01T00:00Z); keyword arguments replace fields."""
+    base = DeorbitCase(elements=PAPER_TABLE3_ELEMENTS, mass_kg=PAPER_TABLE3_MASS_KG, area_m2=PAPER_TABLE3_AREA_M2,
+                       cd=PAPER_TABLE3_CD)
+    return replace(base, **overrides) if overrides else base
+
+
+# --- results -----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DeorbitSeries:
+    """Time series of a run, one sample per integration step (Fig. 12).
+
+    t_s: time since the epoch. altitude_m: geodetic altitude. perigee_alt_m,
+    apogee_alt_m, semi_major_axis_m, eccentricity: osculating. position_m,
+    velocity_m_s: ECI state (N, 3). The last sample is the re-entry point if there is one.
+    """
+
+    t_s: np.ndarray
+    altitude_m: np.ndarray
+    perigee_alt_m: np.ndarray
+    apogee_alt_m: np.ndarray
+    semi_major_axis_m: np.ndarray
+    eccentricity: np.ndarray
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+
+
+Status = Literal["reentered", "max_duration", "failed"]
+
+
+@dataclass(frozen=True)
+class DeorbitResult:
+    """Outcome of :func:`propagate_deorbit`.
+
+    reentry_s: time from the epoch to the end altitude, or None. reentered: whether it
+    was reached. message: a sentence for the user ("re-entered after 3.26 h",
+    "did not re-enter within 60 days"). status: "reentered", "max_duration" or
+    "failed" (a numerical failure, with the reason in message). n_steps: accepted steps.
+    """
+
+    reentry_s: float | None
+    reentered: bool
+    message: str
+    series: DeorbitSeries
+    status: Status = "reentered"
+    n_steps: int = 0
+
+
+def _format_duration(seconds: float) -> str:
+    if seconds < 2 * 86400.0:
+        return f"{seconds / 3600.0:.3g} h"
+    if seconds < 2 * SECONDS_PER_JULIAN_YEAR:
+        return f"{seconds / 86400.0:.4g} days"
+    return f"{seconds / SECONDS_PER_JULIAN_YEAR:.4g} years"
+
+
+def not_reentered_message(duration_s: float) -> str:
+    """The message of a run that reached its limit."""
+    return f"did not re-enter within {duration_s / 86400.0:.6g} days"
+
+
+# --- collocation tables ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Collocation:
+    c: np.ndarray  # nodes in (0, 1)
+    a: np.ndarray  # V_i = v0 + h sum_j a_ij F_j
+    abar: np.ndarray  # R_i = r0 + c_i h v0 + h^2 sum_j abar_ij F_j
+    b: np.ndarray  # v1 = v0 + h sum_j b_j F_j
+    bbar: np.ndarray  # r1 = r0 + h v0 + h^2 sum_j bbar_j F_j
+    weights: np.ndarray  # barycentric denominators prod_{m != j} (c_j - c_m)
+    quad_x: np.ndarray  # Gauss-Legendre rule on [0, 1] with s points, exact for these integrals
+    quad_w: np.ndarray
+
+    def lagrange(self, x: np.ndarray) -> np.ndarray:
+        """Lagrange basis of the nodes at points ``x`` (...,): shape (..., s)."""
+        diff = np.asarray(x, float)[..., None] - self.c
+        out = np.empty(diff.shape)
+        for j in range(self.c.size):
+            out[..., j] = np.prod(np.delete(diff, j, axis=-1), axis=-1) / self.weights[j]
+        return out
+
+    def integrals(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """W1_j = int_0^theta l_j and W2_j = int_0^theta (theta - tau) l_j, each (..., s), by
+        Gauss quadrature on [0, theta] (exact: the integrands have degree <= s)."""
+        theta = np.asarray(theta, float)
+        basis = self.lagrange(theta[..., None] * self.quad_x)  # (..., q, s)
+        w1 = theta[..., None] * np.einsum("q,...qj->...j", self.quad_w, basis)
+        w2 = (theta * theta)[..., None] * np.einsum("q,...qj->...j", self.quad_w * (1.0 - self.quad_x), basis)
+        return w1, w2
+
+
+@lru_cache(maxsize=8)
+def _collocation(s: int) -> _Collocation:
+    x, w = np.polynomial.legendre.leggauss(s)
+    c = 0.5 * (x + 1.0)
+    weights = np.array([np.prod(c[j] - np.delete(c, j)) for j in range(s)])
+    tables = _Collocation(c, np.empty((s, s)), np.empty((s, s)), np.empty(s), np.empty(s), weights, c.copy(), 0.5 * w)
+    a, abar = tables.integrals(c)
+    b, bbar = tables.integrals(np.array(1.0))
+    tables = replace(tables, a=a, abar=abar, b=b, bbar=bbar)
+    for arr in (tables.c, tables.a, tables.abar, tables.b, tables.bbar, tables.weights, tables.quad_x, tables.quad_w):
+        arr.setflags(write=False)
+    return tables
+
+
+def _extrapolation_matrix(col: _Collocation, ratio: np.ndarray) -> np.ndarray:
+    """Lagrange matrices (m, s, s) taking F at the last step's nodes to the next step's
+    nodes 1 + c ratio (in units of the last step)."""
+    c = col.c
+    targets = 1.0 + ratio[:, None] * c[None, :]
+    diff = targets[:, :, None] - c[None, None, :]  # (m, s, s); never 0 since targets > 1
+    return np.prod(diff, axis=2)[:, :, None] / (diff * col.weights[None, None, :])
+
+
+# --- density along the track ---------------------------------------------------------------------
+class TrackDensity:
+    """Density along the tracks of a batch of cases, with an altitude stencil.
+
+    ``model`` is "nrlmsis2.1" (via :func:`idsice_core.atmosphere.nrlmsis`, one call per
+    :meth:`evaluate` for all points of all cases) or "exponential". ``epochs_ns`` (n,)
+    are the cases' epochs as int64 ns, ``weather`` (n, 7) their
+    :func:`~idsice_core.solar.profile_parameters`. One instance per propagation call:
+    it holds no state between calls.
+
+    :meth:`evaluate` returns, per point, the reference position, the local geodetic
+    vertical, the geodetic altitude and log(rho) at altitude offsets (-d, 0, +d);
+    :meth:`interpolate` gives rho at nearby positions from it.
+    """
+
+    def __init__(self, model: str, epochs_ns: np.ndarray, weather: np.ndarray, stencil_m: float = 1000.0) -> None:
+        if model not in ATMOSPHERES:
+            raise OrbitError(f'atmosphere must be "nrlmsis2.1" or "exponential", got {model!r}', parameter="atmosphere")
+        self.model = model
+        self.epochs_ns = np.asarray(epochs_ns, np.int64)  # (n,)
+        self.theta0 = gmst_rad(self.epochs_ns.astype("datetime64[ns]"))  # (n,)
+        self.weather = np.asarray(weather, float)  # (n, 7) profile parameters
+        self.stencil = float(stencil_m)
+        self.offsets = np.array([-self.stencil, 0.0, self.stencil])
+
+    @classmethod
+    def for_cases(cls, cases: Sequence["DeorbitCase"], stencil_m: float = 1000.0) -> "TrackDensity":
+        """The density of the cases' atmosphere (all must share it), epochs and space weather."""
+        models = {c.atmosphere for c in cases}
+        if len(models) != 1:
+            raise OrbitError("cases in one density batch must share the atmosphere model", parameter="atmosphere")
+        return cls(models.pop(), np.array([c.epoch.astype(np.int64) for c in cases]),
+                   np.array([profile_parameters(c.space_weather) for c in cases]), stencil_m)
+
+    def evaluate(self, cases: np.ndarray, r: np.ndarray, t: np.ndarray):
+        """Density stencil at ECI points ``r`` (k, p, 3) at times ``t`` (k, p) of ``cases`` (k,)."""
+        rho_xy = np.hypot(r[..., 0], r[..., 1])
+        lat, alt = geodetic_from_cylindrical(rho_xy, r[..., 2])
+        right_ascension = np.arctan2(r[..., 1], r[..., 0])
+        up = _geodetic_up(lat, right_ascension)
+        heights = alt[..., None] + self.offsets  # (k, p, 3)
+        clipped = np.clip(heights, 0.0, ATMOSPHERE_TOP_M)
+        if self.model == "exponential":
+            # exponential_density is called on a flat array: its table lookup transposes N-d input
+            log_rho = np.log(_atmosphere.exponential_density(clipped.ravel())).reshape(clipped.shape)
+        else:
+            theta = self.theta0[cases][:, None] + OMEGA_EARTH * t
+            lon = np.mod(right_ascension - theta + np.pi, 2.0 * np.pi) - np.pi
+            when = (self.epochs_ns[cases][:, None] + np.round(t * 1e9).astype(np.int64)).astype("datetime64[ns]")
+            f107, f107a, ap = profile_indices(self.weather[cases][:, None, :], t)
+            state = _atmosphere.nrlmsis(clipped, lat[..., None], lon[..., None], when[..., None], None,
+                                        f107=f107[..., None], f107a=f107a[..., None], ap=ap[..., None])
+            log_rho = np.log(state.density_kg_m3)
+        # above the model's top, continue with a constant scale height
+        log_rho = log_rho - np.maximum(heights - ATMOSPHERE_TOP_M, 0.0) / TOP_SCALE_HEIGHT_M
+        return r.copy(), up, alt, log_rho
+
+    def interpolate(self, stencil, r):
+        """rho (k, p), geodetic altitude (k, p) and the horizontal and vertical offsets (m)
+        of points ``r`` from the stencil's reference points."""
+        r_ref, up, alt, log_rho = stencil
+        d = r - r_ref
+        dh = np.sum(d * up, axis=-1)
+        horizontal = np.sqrt(np.maximum(np.sum(d * d, axis=-1) - dh * dh, 0.0))
+        x = np.clip(dh / self.stencil, -2.0, 2.0)  # farther points are stale and re-evaluated
+        lm, l0, lp = log_rho[..., 0], log_rho[..., 1], log_rho[..., 2]
+        log_r = l0 + 0.5 * x * (lp - lm) + 0.5 * x * x * (lp - 2.0 * l0 + lm)
+        return np.exp(log_r), alt + dh, horizontal, np.abs(dh)
+
+    def scale_height(self, stencil) -> np.ndarray:
+        """Local density scale height, m, at the stencil's points."""
+        log_rho = stencil[3]
+        slope = (log_rho[..., 0] - log_rho[..., 2]) / (2.0 * self.stencil)
+        return 1.0 / np.maximum(slope, 1e-9)
+
+
+def density_along_track(r_eci_m, t_s, epoch=DEFAULT_EPOCH, space_weather=None, atmosphere: AtmosphereName = "nrlmsis2.1") -> np.ndarray:
+    """Density, kg/m^3, at ECI points (..., 3) ``t_s`` seconds after ``epoch`` (one call).
+
+    The same evaluation as the propagator's (geodetic latitude, longitude and altitude;
+    indices from a constant SpaceWeather or a SolarCycle at each point's time).
+    """
+    r = np.asarray(r_eci_m, float)
+    shape = r.shape[:-1]
+    t = np.broadcast_to(np.asarray(t_s, float), shape).reshape(1, -1)
+    sw = SpaceWeather() if space_weather is None else space_weather
+    model = TrackDensity(atmosphere, np.array([parse_epoch(epoch).astype(np.int64)]), profile_parameters(sw)[None, :], 1.0)
+    stencil = model.evaluate(np.array([0]), r.reshape(1, -1, 3), t)
+    return np.exp(stencil[3][..., 1]).reshape(shape)
+
+
+# --- the propagator ----------------------------------------------------------------------------------
+def _drag_force(r, v, rho, bc, corotating):
+    return drag_acceleration(air_relative_velocity(r, v, corotating), rho, bc)
+
+
+def propagate_deorbit(case: DeorbitCase, settings: IntegratorSettings = DEFAULT_SETTINGS) -> DeorbitResult:
+    """Cowell propagation of one case to the end altitude or ``case.max_duration_s``.
+
+    Raises :class:`NumericalError` if the integration fails (it should not for valid
+    input); reaching the time limit is a result, not an error.
+    """
+    result = propagate_deorbit_batch([case], settings)[0]
+    if result.status == "failed":
+        raise NumericalError(result.message, parameter="case")
+    return result
+
+
+def propagate_deorbit_batch(cases: Sequence[DeorbitCase], settings: IntegratorSettings = DEFAULT_SETTINGS, *,
+                            record_series: bool = True) -> list[DeorbitResult]:
+    """Cowell propagation of many cases at once, vectorised with numpy.
+
+    Each case keeps its own time, step and state; every fixed-point iteration evaluates
+    the forces of all active cases' nodes together, and each step's densities come from
+    one NRLMSIS call for the whole batch. Cases may differ in everything except the
+    force-model switches and the atmosphere model, which group the batch. Results are
+    in the order of ``cases``; a case that fails numerically gets status "failed".
+    """
+    cases = list(cases)
+    if not cases:
+        return []
+    for k, case in enumerate(cases):
+        if not isinstance(case, DeorbitCase):
+            raise OrbitError(f"cases[{k}] must be a DeorbitCase, got {type(case).__name__}", parameter=f"cases[{k}]")
+    if not isinstance(settings, IntegratorSettings):
+        raise OrbitError("settings must be IntegratorSettings", parameter="settings")
+    groups: dict[tuple, list[int]] = {}
+    for k, case in enumerate(cases):
+        groups.setdefault((case.atmosphere, case.include_j2, case.corotating_atmosphere), []).append(k)
+    results: list[DeorbitResult | None] = [None] * len(cases)
+    for (model, j2, corot), idx in groups.items():
+        for k, res in zip(idx, _propagate_group([cases[k] for k in idx], settings, model, j2, corot, record_series)):
+            results[k] = res
+    return results  # type: ignore[return-value]
+
+
+def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2: bool, corotating: bool,
+                     record_series: bool) -> list[DeorbitResult]:
+    n = len(cases)
+    col = _collocation(int(settings.nodes))
+    s = len(col.c)
+    states = [c.elements.state_eci() for c in cases]
+    r = np.array([x[0] for x in states])
+    v = np.array([x[1] for x in states])
+    t = np.zeros(n)
+    bc = np.array([c.ballistic_coefficient_m2_kg if c.include_drag else 0.0 for c in cases])
+    end_alt = np.array([float(c.end_alt_m) for c in cases])
+    t_max = np.array([float(c.max_duration_s) for c in cases])
+    density = TrackDensity.for_cases(cases, settings.density_stencil_m)
+
+    active = np.ones(n, bool)
+    status = np.array(["running"] * n, dtype=object)
+    reentry = np.full(n, np.nan)
+    fail_reason = [""] * n
+    n_steps = np.zeros(n, int)
+    h_prev = np.zeros(n)
+    h_cap = np.full(n, np.inf)
+    have_guess = np.zeros(n, bool)
+    f_prev = np.zeros((n, s, 3))
+    drag_prev = np.zeros((n, s, 3))
+    # step-control data from the end of the last step (or the start)
+    stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None])
+    rho_last = np.exp(stencil0[3][:, 0, 1])
+    scale_height = density.scale_height(stencil0)[:, 0]
+    up_last = stencil0[1][:, 0]
+
+    rec_idx, rec_t, rec_r, rec_v = [np.arange(n)], [t.copy()], [r.copy()], [v.copy()]
+
+    def record(idx, tt, rr, vv):
+        if record_series:
+            rec_idx.append(idx)
+            rec_t.append(tt)
+            rec_r.append(rr)
+            rec_v.append(vv)
+
+    while np.any(active):
+        act = np.flatnonzero(active)
+        m = act.size
+        r0, v0, t0 = r[act], v[act], t[act]
+        rn = np.linalg.norm(r0, axis=1)
+        speed2 = np.sum(v0 * v0, axis=1)
+        inv_a = 2.0 / rn - speed2 / MU_EARTH
+        if np.any(inv_a <= 0.0):
+            bad = act[inv_a <= 0.0]
+            for k in bad:
+                fail_reason[k] = "failed: the orbit became unbound"
+            status[bad] = "failed"
+            active[bad] = False
+            continue
+        period = 2.0 * np.pi * np.sqrt(inv_a ** -3 / MU_EARTH)
+        speed = np.sqrt(speed2)
+        a_drag = 0.5 * rho_last[act] * bc[act] * speed2
+        hdot = np.abs(np.sum(up_last[act] * v0, axis=1))
+        with np.errstate(divide="ignore"):
+            h = np.minimum.reduce([
+                period / settings.steps_per_revolution,
+                settings.drag_step_fraction * speed / np.maximum(a_drag, 1e-300),
+                np.where(bc[act] > 0.0, settings.scale_height_step_fraction * scale_height[act] / np.maximum(hdot, 1e-300), np.inf),
+                h_cap[act],
+                t_max[act] - t0,
+            ])
+        tiny = h < settings.min_step_s
+        if np.any(tiny & (t_max[act] - t0 > settings.min_step_s)):
+            bad = act[tiny & (t_max[act] - t0 > settings.min_step_s)]
+            for k in bad:
+                fail_reason[k] = f"failed: step size fell below {settings.min_step_s:g} s at t = {t[k]:.6g} s"
+            status[bad] = "failed"
+            active[bad] = False
+            continue
+
+        # initial guess of the node accelerations and of their drag part
+        guess = have_guess[act]
+        big_f = np.empty((m, s, 3))
+        drag_guess = np.empty((m, s, 3))
+        if np.any(guess):
+            g = np.flatnonzero(guess)
+            extrapolate = _extrapolation_matrix(col, h[g] / h_prev[act[g]])
+            big_f[g] = extrapolate @ f_prev[act[g]]
+            drag_guess[g] = extrapolate @ drag_prev[act[g]]
+        if not np.all(guess):
+            g = np.flatnonzero(~guess)
+            d0 = _drag_force(r0[g], v0[g], rho_last[act[g]], bc[act[g]], corotating)
+            drag_guess[g] = d0[:, None, :]
+            big_f[g] = (gravity_acceleration(r0[g], include_j2) + d0)[:, None, :]
+
+        t_nodes = t0[:, None] + h[:, None] * col.c[None, :]
+        base = r0[:, None, :] + (h[:, None] * col.c[None, :])[..., None] * v0[:, None, :]
+        h2 = (h * h)[:, None, None]
+        bc_nodes = bc[act][:, None]
+        positions = base + h2 * (col.abar @ big_f)
+        velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
+        newton = _newton_inverse(col, h, positions, velocities, np.broadcast_to(rho_last[act][:, None], (m, s)), drag_guess,
+                                 positions / np.linalg.norm(positions, axis=-1, keepdims=True),
+                                 np.broadcast_to(scale_height[act][:, None], (m, s)), bc_nodes, corotating)
+
+        def newton_update(residual):
+            nonlocal big_f, positions, velocities
+            delta = (newton @ residual.reshape(m, -1, 1)).reshape(m, s, 3)
+            big_f = big_f + delta
+            step_change = h2 * (col.abar @ delta)
+            positions = positions + step_change
+            velocities = velocities + h[:, None, None] * (col.a @ delta)
+            return np.max(np.abs(step_change), axis=(1, 2))
+
+        # converge the geometry with the drag guessed, so that one NRLMSIS call sees the nodes
+        ok = np.ones(m, bool)
+        for _ in range(settings.max_iterations):
+            change = newton_update(gravity_acceleration(positions, include_j2) + drag_guess - big_f)
+            radii = np.linalg.norm(positions, axis=-1)
+            ok &= np.all(np.isfinite(radii) & (radii > 0.5 * rn[:, None]) & (radii < 2.0 * rn[:, None]), axis=1)
+            if np.all(~ok | (change <= PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m)):
+                break
+        if not np.all(ok):  # diverged: keep the arrays finite; these steps are redone shorter
+            positions[~ok], velocities[~ok], big_f[~ok] = base[~ok], v0[~ok][:, None, :], 0.0
+        stencil = density.evaluate(act, positions, t_nodes)
+        rho = density.interpolate(stencil, positions)[0]
+        newton = _newton_inverse(col, h, positions, velocities, rho, _drag_force(positions, velocities, rho, bc_nodes, corotating),
+                                 stencil[1], density.scale_height(stencil), bc_nodes, corotating)
+        converged = np.zeros(m, bool)
+        for _ in range(settings.max_iterations):
+            rho, alt, horizontal, vertical = density.interpolate(stencil, positions)
+            stale = ok & np.any((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m), axis=1)
+            if np.any(stale):
+                g = np.flatnonzero(stale)
+                fresh = density.evaluate(act[g], positions[g], t_nodes[g])
+                for part, new in zip(stencil, fresh):
+                    part[g] = new
+                rho[g], alt[g] = density.interpolate(tuple(x[g] for x in stencil), positions[g])[:2]
+            drag = _drag_force(positions, velocities, rho, bc_nodes, corotating)
+            change = newton_update(gravity_acceleration(positions, include_j2) + drag - big_f)
+            ok &= np.isfinite(change) & (change < DIVERGENCE_FRACTION * rn)
+            converged = ok & (change <= settings.iteration_rtol * rn)
+            if np.all(converged | ~ok):
+                break
+        accepted = converged
+        rejected = ~accepted
+        if np.any(rejected):
+            g = act[rejected]
+            h_cap[g] = 0.5 * h[rejected]
+            have_guess[g] = False
+        if not np.any(accepted):
+            continue
+        g = np.flatnonzero(accepted)
+        k_idx = act[g]
+        fa = big_f[g]
+        hg = h[g]
+        r1 = r0[g] + hg[:, None] * v0[g] + (hg * hg)[:, None] * (col.bbar @ fa)
+        v1 = v0[g] + hg[:, None] * (col.b @ fa)
+        t1 = t0[g] + hg
+        # terminal event: nodes or the end below the end altitude
+        node_alt = alt[g]  # interpolated geodetic altitudes of the converged nodes (mm-accurate)
+        end_lat1, end_alt1 = geodetic_from_cylindrical(np.hypot(r1[:, 0], r1[:, 1]), r1[:, 2])
+        crossing = (np.min(node_alt, axis=1) <= end_alt[k_idx]) | (end_alt1 <= end_alt[k_idx])
+        if np.any(crossing):
+            c_idx = np.flatnonzero(crossing)
+            theta = _first_crossing(col, r0[g][c_idx], v0[g][c_idx], hg[c_idx], fa[c_idx], end_alt[k_idx[c_idx]])
+            rc, vc = _dense_state(col, r0[g][c_idx], v0[g][c_idx], hg[c_idx], fa[c_idx], theta)
+            tc = t0[g][c_idx] + theta * hg[c_idx]
+            done = k_idx[c_idx]
+            reentry[done] = tc
+            status[done] = "reentered"
+            active[done] = False
+            n_steps[done] += 1
+            record(done, tc, rc, vc)
+        keep = np.flatnonzero(~crossing)
+        kk = k_idx[keep]
+        r[kk], v[kk], t[kk] = r1[keep], v1[keep], t1[keep]
+        n_steps[kk] += 1
+        h_prev[kk] = hg[keep]
+        h_cap[kk] = np.minimum(2.0 * h_cap[kk], np.inf)
+        f_prev[kk] = fa[keep]
+        drag_prev[kk] = drag[g[keep]]
+        have_guess[kk] = True
+        # step control from the last node (closest to the end of the step)
+        last = tuple(x[g[keep], -1:] for x in stencil)
+        rho_last[kk] = np.exp(last[3][:, 0, 1])
+        scale_height[kk] = density.scale_height(last)[:, 0]
+        up_last[kk] = _geodetic_up(end_lat1[keep], np.arctan2(r1[keep, 1], r1[keep, 0]))
+        record(kk, t1[keep], r1[keep], v1[keep])
+        out_of_time = kk[t[kk] >= t_max[kk] * (1.0 - 1e-12)]
+        status[out_of_time] = "max_duration"
+        active[out_of_time] = False
+
+    return [_result(k, cases[k], status[k], reentry[k], fail_reason[k], n_steps[k], rec_idx, rec_t, rec_r, rec_v)
+            for k in range(n)]
+
+
+def _newton_inverse(col: _Collocation, h, r, v, rho, drag, up, scale_height_m, bc, corotating):
+    """Inverse of the simplified-Newton matrix of the collocation equations, (m, 3s, 3s).
+
+    The equations are F_i = a(R_i, V_i) with R = base + h^2 Abar F and V = v0 + h A F.
+    Their Jacobian is I - h^2 Abar (x) dA/dR - h A (x) dA/dV, with dA/dR from two-body
+    gravity (-mu/r^3 (I - 3 rhat rhat^T)) plus the density gradient of the drag
+    (-a_drag up^T / H), and dA/dV from the drag's speed dependence. J2 and the
+    co-rotation's position dependence are left out: they only slow the convergence a
+    little. Arguments are per node (m, s, ...) except h (m,).
+    """
+    m, s = r.shape[0], r.shape[1]
+    rn = np.linalg.norm(r, axis=-1, keepdims=True)
+    rhat = r / rn
+    eye = np.eye(3)
+    k = MU_EARTH / rn[..., 0] ** 3
+    jac_r = -k[..., None, None] * (eye - 3.0 * rhat[..., :, None] * rhat[..., None, :])
+    jac_r -= drag[..., :, None] * up[..., None, :] / scale_height_m[..., None, None]
+    w = air_relative_velocity(r, v, corotating)
+    speed = np.linalg.norm(w, axis=-1)
+    coef = (-0.5 * rho * bc)[..., None, None]
+    jac_v = coef * (speed[..., None, None] * eye + w[..., :, None] * w[..., None, :] / speed[..., None, None])
+    hh = h[:, None, None, None, None]
+    mat = (-(hh * hh) * col.abar[None, :, None, :, None] * jac_r[:, :, :, None, :]
+           - hh * col.a[None, :, None, :, None] * jac_v[:, :, :, None, :])
+    mat = mat.reshape(m, 3 * s, 3 * s) + np.eye(3 * s)
+    return np.linalg.inv(mat)
+
+
+def _dense_state(col: _Collocation, r0, v0, h, big_f, theta):
+    """Position and velocity on the collocation polynomial at fractions ``theta`` (k,) of the step."""
+    w1, w2 = col.integrals(theta)  # (k, s)
+    r = r0 + (theta * h)[:, None] * v0 + (h * h)[:, None] * (w2[:, None, :] @ big_f)[:, 0]
+    v = v0 + h[:, None] * (w1[:, None, :] @ big_f)[:, 0]
+    return r, v
+
+
+def _first_crossing(col: _Collocation, r0, v0, h, big_f, end_alt, n_grid: int = 32, n_bisect: int = 16):
+    """Fraction of the step where the geodetic altitude first reaches ``end_alt`` (k,)."""
+    k = r0.shape[0]
+    grid = np.linspace(0.0, 1.0, n_grid + 1)
+    theta = np.broadcast_to(grid, (k, n_grid + 1)).reshape(-1)
+    rep = np.repeat(np.arange(k), n_grid + 1)
+    pos, _ = _dense_state(col, r0[rep], v0[rep], h[rep], big_f[rep], theta)
+    alt = geodetic_from_cylindrical(np.hypot(pos[:, 0], pos[:, 1]), pos[:, 2])[1].reshape(k, n_grid + 1)
+    below = alt <= end_alt[:, None]
+    below[:, -1] = True  # the crossing is within the step
+    first = np.argmax(below, axis=1)
+    first = np.maximum(first, 1)
+    lo, hi = grid[first - 1], grid[first]
+    for _ in range(n_bisect):
+        mid = 0.5 * (lo + hi)
+        pos, _ = _dense_state(col, r0, v0, h, big_f, mid)
+        alt_mid = geodetic_from_cylindrical(np.hypot(pos[:, 0], pos[:, 1]), pos[:, 2])[1]
+        under = alt_mid <= end_alt
+        hi = np.where(under, mid, hi)
+        lo = np.where(under, lo, mid)
+    return hi
+
+
+def _result(k, case: DeorbitCase, status, reentry, reason, n_steps, rec_idx, rec_t, rec_r, rec_v) -> DeorbitResult:
+    idx = np.concatenate(rec_idx)
+    sel = np.flatnonzero(idx == k)
+    tt = np.concatenate(rec_t)[sel]
+    rr = np.concatenate(rec_r)[sel]
+    vv = np.concatenate(rec_v)[sel]
+    order = np.argsort(tt, kind="stable")
+    tt, rr, vv = tt[order], rr[order], vv[order]
+    el = elements_from_state(rr, vv)
+    alt = geodetic_from_cylindrical(np.hypot(rr[:, 0], rr[:, 1]), rr[:, 2])[1]
+    series = DeorbitSeries(tt, alt, el.perigee_alt_m, el.apogee_alt_m, el.semi_major_axis_m, el.eccentricity, rr, vv)
+    if status == "reentered":
+        return DeorbitResult(float(reentry), True, f"re-entered after {_format_duration(float(reentry))}", series,
+                             "reentered", int(n_steps))
+    if status == "max_duration":
+        return DeorbitResult(None, False, not_reentered_message(case.max_duration_s), series, "max_duration", int(n_steps))
+    return DeorbitResult(None, False, reason or "failed", series, "failed", int(n_steps))
+
+
+# --- studies ------------------------------------------------------------------------------------------
+def reentry_spread(case: DeorbitCase, f107_values=(70.0, 150.0, 250.0),
+                   settings: IntegratorSettings = DEFAULT_SETTINGS) -> dict[float, float | None]:
+    """Re-entry time, s (None if not within the case's limit), at constant F10.7 = F10.7a
+    equal to each value, with the case's Ap (or its cycle's), all in one batch."""
+    values = [float(x) for x in np.atleast_1d(check_range("f107_values", f107_values, 0.0, 400.0, unit="sfu", error=OrbitError))]
+    ap = case.space_weather.ap
+    runs = [replace(case, space_weather=SpaceWeather(f107=f, f107a=f, ap=ap)) for f in values]
+    results = propagate_deorbit_batch(runs, settings, record_series=False)
+    return {f: res.reentry_s for f, res in zip(values, results)}
+
+
+def reproduction_rows():
+    """Rows of ``idsice reproduce``: Table 3's re-entry time at F10.7 = 70/150/250 and the
+    lifetime of the 1U without sails.
+
+    The paper gives "within 3 hours" without stating its atmosphere. With NRLMSIS 2.1 at
+    F10.7 = F10.7a = 150, Ap = 4, from 2019-01-01T00Z, the de-orbit takes about 3.3 h:
+    just over two revolutions, so "within 3 hours" holds only for high solar activity.
+    """
+    from .lifetime import estimate_lifetime
+    from .reproduce import ReproRow
+
+    spread = reentry_spread(paper_table3_case())
+    source = "Table 3, Fig. 12, section 4.2"
+    env = "Cowell + J2 + co-rotating drag, NRLMSIS 2.1, Ap = 4, epoch 2019-01-01T00Z, end at 100 km"
+
+    def hours(x):
+        return None if x is None else x / 3600.0
+
+    rows = [
+        ReproRow("deorbit_reentry_h", f"De-orbit time of Table 3 (2 kg, 64 m^2, Cd 2.2, 330 x 685 km, i 9 deg), F10.7 = 150; {env}",
+                 "< 3 h", hours(spread[150.0]), "h", source),
+        ReproRow("deorbit_reentry_h_f107_70", "De-orbit time of Table 3 at low solar activity, F10.7 = F10.7a = 70",
+                 None, hours(spread[70.0]), "h", source + " (spread beyond the paper)"),
+        ReproRow("deorbit_reentry_h_f107_250", "De-orbit time of Table 3 at high solar activity, F10.7 = F10.7a = 250",
+                 None, hours(spread[250.0]), "h", source + " (spread beyond the paper)"),
+    ]
+    one_u = paper_table3_case(area_m2=0.01, max_duration_s=MAX_DURATION_S)
+    life = estimate_lifetime(one_u)
+    rows.append(ReproRow(
+        "lifetime_1u_no_sail_days",
+        "Lifetime of the same 2 kg spacecraft without sails: the 1U face-on, area 0.01 m^2, Cd 2.2, Table 3 orbit, F10.7 = 150",
+        None, life.days, "d", "beyond the paper (orbit-averaged NRLMSIS lifetime, Cowell final phase)"))
+    return rows
