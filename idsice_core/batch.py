@@ -270,7 +270,8 @@ class _SizingBatch:
 
 # --- de-orbit ------------------------------------------------------------------------------
 def batch_integrator_settings():
-    """Integrator settings of the batched de-orbit (see :data:`BATCH_SETTINGS_OVERRIDES`)."""
+    """Integrator settings of the batched de-orbit: :data:`idsice_core.orbit.DEFAULT_SETTINGS`
+    with the step control of :data:`BATCH_SETTINGS_OVERRIDES`."""
     from dataclasses import replace
 
     from .orbit import DEFAULT_SETTINGS
@@ -278,10 +279,20 @@ def batch_integrator_settings():
     return replace(DEFAULT_SETTINGS, **BATCH_SETTINGS_OVERRIDES)
 
 
-#: Changes to :data:`idsice_core.orbit.DEFAULT_SETTINGS` for the batched de-orbit, chosen
-#: for throughput while the re-entry time stays within 0.5 % of single evaluation
-#: (measured in bench/bench_batch.py and tests/core/test_batch.py).
-BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {}
+#: Step control of the batched de-orbit. Single evaluation uses 8 Gauss-Legendre nodes and
+#: about 12 long steps per Table 3 re-entry; with many cases per NRLMSIS call the cost is
+#: set by the horizontal NRLMSIS evaluations (~10 us per node, one per node and step) and
+#: the fixed-point sweeps, and 3 nodes on steps twice as short cost 2.4x less for the same
+#: accuracy: re-entry times within 2.5e-4 of single evaluation over Table 3-like cases
+#: (mass 1.5-2.5 kg, area 48-80 m^2, perigee 300-360 km, F10.7 70-250; bench/bench_batch.py).
+BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {
+    "nodes": 3,
+    "steps_per_revolution": 8.0,
+    "drag_step_fraction": 0.25,
+    "scale_height_step_fraction": 1.0,
+    "iteration_rtol": 1e-10,
+    "density_refresh_m": 20e3,
+}
 
 
 def _propagate_isolating(runs: list, settings) -> list:
@@ -290,12 +301,38 @@ def _propagate_isolating(runs: list, settings) -> list:
     from .orbit import propagate_deorbit_batch
 
     try:
-        return propagate_deorbit_batch(runs, settings, record_series=False)
+        # Fixed-point iterates that diverge overflow before the propagator rejects the step
+        # and halves it (it checks finiteness itself): no warnings for those.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return propagate_deorbit_batch(runs, settings, record_series=False)
     except (IdsiceError, ArithmeticError, ValueError):
         if len(runs) == 1:
             return [None]
         half = len(runs) // 2
         return _propagate_isolating(runs[:half], settings) + _propagate_isolating(runs[half:], settings)
+
+
+#: Runs that have not re-entered after this long with the batch settings are propagated
+#: again from the start with the single-evaluation settings: over weeks the coarser steps
+#: drift (1e-3 after a week in tests), over the first two days they stay within 3e-4.
+FAST_HORIZON_S = 2.0 * 86400.0
+
+
+def _propagate_two_tier(runs: list) -> list:
+    """Every run with the batch settings up to FAST_HORIZON_S; the longer ones again, in one
+    batch, with :data:`idsice_core.orbit.DEFAULT_SETTINGS` and their full duration."""
+    from dataclasses import replace
+
+    from .orbit import DEFAULT_SETTINGS
+
+    first = [replace(r, max_duration_s=min(r.max_duration_s, FAST_HORIZON_S)) for r in runs]
+    results = _propagate_isolating(first, batch_integrator_settings())
+    longer = [k for k, (run, res) in enumerate(zip(runs, results))
+              if res is not None and res.status == "max_duration" and run.max_duration_s > FAST_HORIZON_S]
+    if longer:
+        for k, res in zip(longer, _propagate_isolating([runs[k] for k in longer], DEFAULT_SETTINGS)):
+            results[k] = res
+    return results
 
 
 class _DeorbitBatch:
@@ -331,7 +368,7 @@ class _DeorbitBatch:
         # identical runs (e.g. the spread of cases that differ only in F10.7) run once
         unique: dict = {}
         slot = [unique.setdefault(run, len(unique)) for run in runs]
-        distinct = _propagate_isolating(list(unique), batch_integrator_settings()) if unique else []
+        distinct = _propagate_two_tier(list(unique)) if unique else []
         results = [distinct[k] for k in slot]
         out: list[dict | None] = []
         for case, first in zip(cases, where):
