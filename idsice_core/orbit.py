@@ -367,7 +367,7 @@ def ballistic_properties(config: Configuration, mode: Mode | str, surface: Surfa
     * CS: the stowed 1U cube alone, flying face-on; reference area a^2.
 
     The drag area Cd A is what the orbit feels; with the edge-on sails of OF it is about
-    15 % of DO's, not zero, because of the shear on both faces. ``flow`` defaults to
+    7 % of DO's, not zero, because of the shear on both faces. ``flow`` defaults to
     the circular orbit at 400 km in the baseline environment. The frame tubes are not
     modelled.
     """
@@ -406,6 +406,8 @@ class IntegratorSettings:
     before a step is halved. density_stencil_m: altitude offset of the NRLMSIS stencil.
     density_refresh_m: horizontal distance after which the density is re-evaluated.
     min_step_s: smallest step before the case is declared failed.
+    series_points_per_step: samples of the series per step (on the collocation
+    polynomial; 1 keeps the step ends only).
     """
 
     nodes: int = 8
@@ -417,6 +419,7 @@ class IntegratorSettings:
     density_stencil_m: float = 1000.0
     density_refresh_m: float = 1000.0
     min_step_s: float = 1e-3
+    series_points_per_step: int = 8
 
     def __post_init__(self) -> None:
         if not isinstance(self.nodes, (int, np.integer)) or not 2 <= self.nodes <= 16:
@@ -430,6 +433,9 @@ class IntegratorSettings:
         check_range("density_stencil_m", self.density_stencil_m, 1.0, 20e3, unit="m", error=OrbitError)
         check_range("density_refresh_m", self.density_refresh_m, 0.0, 100e3, unit="m", error=OrbitError)
         check_range("min_step_s", self.min_step_s, 1e-9, 10.0, unit="s", error=OrbitError)
+        if not isinstance(self.series_points_per_step, (int, np.integer)) or not 1 <= self.series_points_per_step <= 64:
+            raise OrbitError(f"series_points_per_step must be an integer in [1, 64], got {self.series_points_per_step!r}",
+                             parameter="series_points_per_step")
 
     def refined(self, factor: float = 2.0) -> "IntegratorSettings":
         """The same settings with every step limit divided by ``factor`` (convergence studies)."""
@@ -529,7 +535,8 @@ def paper_table3_case(**overrides) -> DeorbitCase:
 # --- results -----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DeorbitSeries:
-    """Time series of a run, one sample per integration step (Fig. 12).
+    """Time series of a run (Fig. 12): ``series_points_per_step`` samples per step, on the
+    collocation polynomial, which is as accurate as the step ends.
 
     t_s: time since the epoch. altitude_m: geodetic altitude. perigee_alt_m,
     apogee_alt_m, semi_major_axis_m, eccentricity: osculating. position_m,
@@ -690,6 +697,12 @@ class TrackDensity:
         log_rho = log_rho - np.maximum(heights - ATMOSPHERE_TOP_M, 0.0) / TOP_SCALE_HEIGHT_M
         return r.copy(), up, alt, log_rho
 
+    @staticmethod
+    def vacuum(r: np.ndarray):
+        """A stencil with no air (rho = e^-1000 = 0), for batches without drag."""
+        rn = np.linalg.norm(r, axis=-1)
+        return r.copy(), r / rn[..., None], rn - R_EARTH, np.full(r.shape[:-1] + (3,), -1000.0)
+
     def interpolate(self, stencil, r):
         """rho (k, p), geodetic altitude (k, p) and the horizontal and vertical offsets (m)
         of points ``r`` from the stencil's reference points."""
@@ -794,7 +807,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
     f_prev = np.zeros((n, s, 3))
     drag_prev = np.zeros((n, s, 3))
     # step-control data from the end of the last step (or the start)
-    stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None])
+    stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None]) if np.any(bc > 0.0) else density.vacuum(r[:, None, :])
     rho_last = np.exp(stencil0[3][:, 0, 1])
     scale_height = density.scale_height(stencil0)[:, 0]
     up_last = stencil0[1][:, 0]
@@ -807,6 +820,18 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             rec_t.append(tt)
             rec_r.append(rr)
             rec_v.append(vv)
+
+    inner = np.arange(1, settings.series_points_per_step) / settings.series_points_per_step
+
+    def record_inside(idx, r_start, v_start, t_start, step, forces, theta_end):
+        """Samples inside the steps, on the collocation polynomial, before ``theta_end``."""
+        if not record_series or inner.size == 0:
+            return
+        which, j = np.nonzero(inner[None, :] < theta_end[:, None])
+        if which.size:
+            th = inner[j]
+            rr, vv = _dense_state(col, r_start[which], v_start[which], step[which], forces[which], th)
+            record(idx[which], t_start[which] + th * step[which], rr, vv)
 
     while np.any(active):
         act = np.flatnonzero(active)
@@ -826,7 +851,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         speed = np.sqrt(speed2)
         a_drag = 0.5 * rho_last[act] * bc[act] * speed2
         hdot = np.abs(np.sum(up_last[act] * v0, axis=1))
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # no drag: those limits are infinite
             h = np.minimum.reduce([
                 period / settings.steps_per_revolution,
                 settings.drag_step_fraction * speed / np.maximum(a_drag, 1e-300),
@@ -887,14 +912,15 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
                 break
         if not np.all(ok):  # diverged: keep the arrays finite; these steps are redone shorter
             positions[~ok], velocities[~ok], big_f[~ok] = base[~ok], v0[~ok][:, None, :], 0.0
-        stencil = density.evaluate(act, positions, t_nodes)
+        drag_on = bc[act] > 0.0
+        stencil = density.evaluate(act, positions, t_nodes) if drag_on.any() else density.vacuum(positions)
         rho = density.interpolate(stencil, positions)[0]
         newton = _newton_inverse(col, h, positions, velocities, rho, _drag_force(positions, velocities, rho, bc_nodes, corotating),
                                  stencil[1], density.scale_height(stencil), bc_nodes, corotating)
         converged = np.zeros(m, bool)
         for _ in range(settings.max_iterations):
             rho, alt, horizontal, vertical = density.interpolate(stencil, positions)
-            stale = ok & np.any((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m), axis=1)
+            stale = ok & drag_on & np.any((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m), axis=1)
             if np.any(stale):
                 g = np.flatnonzero(stale)
                 fresh = density.evaluate(act[g], positions[g], t_nodes[g])
@@ -936,6 +962,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             status[done] = "reentered"
             active[done] = False
             n_steps[done] += 1
+            record_inside(done, r0[g][c_idx], v0[g][c_idx], t0[g][c_idx], hg[c_idx], fa[c_idx], theta)
             record(done, tc, rc, vc)
         keep = np.flatnonzero(~crossing)
         kk = k_idx[keep]
@@ -951,6 +978,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         rho_last[kk] = np.exp(last[3][:, 0, 1])
         scale_height[kk] = density.scale_height(last)[:, 0]
         up_last[kk] = _geodetic_up(end_lat1[keep], np.arctan2(r1[keep, 1], r1[keep, 0]))
+        record_inside(kk, r0[g[keep]], v0[g[keep]], t0[g[keep]], hg[keep], fa[keep], np.ones(keep.size))
         record(kk, t1[keep], r1[keep], v1[keep])
         out_of_time = kk[t[kk] >= t_max[kk] * (1.0 - 1e-12)]
         status[out_of_time] = "max_duration"
