@@ -113,7 +113,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: Worker processes of ``idsice serve`` for POST /evaluate unless IDSICE_EVALUATE_WORKERS says otherwise.
+SERVE_EVALUATE_WORKERS = 3
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
+    os.environ.setdefault("IDSICE_EVALUATE_WORKERS", str(SERVE_EVALUATE_WORKERS))  # read by app.settings.Settings
     try:
         from app.server import serve
     except ImportError as exc:

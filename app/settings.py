@@ -2,7 +2,8 @@
 
 ``IDSICE_STORE_DIR`` sets the scenario store's directory (default: a per-user data directory,
 e.g. ``~/.local/share/idsice/scenarios`` on Linux); ``IDSICE_HOST``, ``IDSICE_PORT`` and
-``IDSICE_VIEWER_PORT`` set where ``idsice serve`` listens.
+``IDSICE_VIEWER_PORT`` set where ``idsice serve`` listens; ``IDSICE_EVALUATE_WORKERS`` the number of
+worker processes for ``POST /evaluate`` (``idsice serve`` defaults it to 3).
 """
 
 from __future__ import annotations
@@ -28,3 +29,7 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="address of the HTTP server")
     port: int = Field(8000, ge=0, le=65535, description="port of the HTTP server (dashboard + API)")
     viewer_port: int = Field(8080, ge=0, le=65535, description="port of the viser 3D viewer")
+    evaluate_workers: int = Field(
+        0, ge=0, le=16,
+        description="worker processes that run the parts of POST /evaluate side by side; 0 = in the request's thread",
+    )

@@ -33,6 +33,7 @@ import io
 import math
 import time
 import typing
+from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Callable, Iterable
 
@@ -354,8 +355,13 @@ def evaluate_lifetime(scenario: Scenario) -> dict:
         })
 
 
-def evaluate(scenario: Scenario, parts: Iterable[str] = PARTS, *, progress: ProgressCallback | None = None) -> dict:
+def evaluate(scenario: Scenario, parts: Iterable[str] = PARTS, *, progress: ProgressCallback | None = None,
+             executor: Executor | None = None) -> dict:
     """Evaluate the requested parts of ``scenario``: ``{part: results}`` in the order of PARTS.
+
+    ``executor`` (e.g. a ``concurrent.futures.ProcessPoolExecutor``) runs the parts
+    concurrently, longest first; the results are the same numbers as without it. ``progress``
+    then reports each part as it is collected.
 
     Raises :class:`~idsice_core.errors.IdsiceError` (``parameter`` = the scenario field's
     dotted path, or the part's name for a numerical failure).
@@ -365,16 +371,37 @@ def evaluate(scenario: Scenario, parts: Iterable[str] = PARTS, *, progress: Prog
     if unknown:
         raise IdsiceError(f"parts must be among {', '.join(PARTS)}, got {', '.join(map(str, unknown))}", parameter="parts")
     ordered = [p for p in PARTS if p in wanted]
-    functions = {"sizing": evaluate_sizing, "attitude": evaluate_attitude, "deorbit": evaluate_deorbit, "lifetime": evaluate_lifetime}
     results: dict = {}
+    if executor is not None and len(ordered) > 1:
+        start = time.perf_counter()
+        futures = {part: executor.submit(PART_FUNCTIONS[part], scenario) for part in sorted(ordered, key=_LONGEST_FIRST.index)}
+        try:
+            for index, part in enumerate(ordered, start=1):
+                if progress is not None:
+                    progress(part, index, len(ordered), None)
+                results[part] = futures[part].result()
+                if progress is not None:
+                    progress(part, index, len(ordered), time.perf_counter() - start)
+        finally:
+            for future in futures.values():
+                future.cancel()
+        return results
     for index, part in enumerate(ordered, start=1):
         if progress is not None:
             progress(part, index, len(ordered), None)
         start = time.perf_counter()
-        results[part] = functions[part](scenario)
+        results[part] = PART_FUNCTIONS[part](scenario)
         if progress is not None:
             progress(part, index, len(ordered), time.perf_counter() - start)
     return results
+
+
+#: The evaluation function of each part (module-level, so a process pool can run them).
+PART_FUNCTIONS: dict[str, Callable[[Scenario], dict]] = {
+    "sizing": evaluate_sizing, "attitude": evaluate_attitude, "deorbit": evaluate_deorbit, "lifetime": evaluate_lifetime,
+}
+#: Submission order for an executor: the usually longest part first.
+_LONGEST_FIRST = ("attitude", "deorbit", "lifetime", "sizing")
 
 
 # --- series and CSV ------------------------------------------------------------------------

@@ -42,7 +42,7 @@ LIMITS: dict[str, float] = {
     "attitude_duration_s_max": 20000.0,  # ~3.5 orbits at 500 km; the paper shows 3000 s
     "attitude_control_period_s_min": 0.05,
     "attitude_steps_max": 20000,  # duration_s / control_period_s
-    "deorbit_max_days_max": 3650.0,  # 10 years of numerical propagation
+    "deorbit_max_days_max": 60.0,  # Cowell with the spread: ~16 s for a 1U that stays up (CS); use the lifetime beyond
     "series_points_max": 5000,  # samples per returned time series
     "failed_elements_max": 2 * MAX_SAILS,
 }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
@@ -12,6 +13,7 @@ from app.settings import Settings
 
 from .errors import install_error_handlers
 from .router import api_router
+from .workers import create_executor
 
 
 class ServerTimingMiddleware:
@@ -36,6 +38,19 @@ class ServerTimingMiddleware:
         await self.app(scope, receive, timed_send)
 
 
+@asynccontextmanager
+async def _lifespan(app: FastAPI):
+    """Start the evaluation worker pool (if the settings ask for one) and stop it at shutdown."""
+    workers = app.state.settings.evaluate_workers
+    app.state.executor = create_executor(workers) if workers > 0 else None
+    try:
+        yield
+    finally:
+        if app.state.executor is not None:
+            app.state.executor.shutdown(wait=True, cancel_futures=True)
+            app.state.executor = None
+
+
 def create_api_app(settings: Settings | None = None) -> FastAPI:
     """The FastAPI application with the API at ``/api/v1`` and OpenAPI docs at ``/docs``."""
     app = FastAPI(
@@ -44,8 +59,10 @@ def create_api_app(settings: Settings | None = None) -> FastAPI:
         summary="Mission design for the In-Drag Sail with Individually Controllable Elements (Qu, Xu, Luo 2019)",
         docs_url="/docs",
         openapi_url="/openapi.json",
+        lifespan=_lifespan,
     )
     app.state.settings = settings if settings is not None else Settings()
+    app.state.executor = None
     install_error_handlers(app)
     app.include_router(api_router)
     app.add_middleware(ServerTimingMiddleware)

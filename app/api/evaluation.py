@@ -5,6 +5,7 @@ Each handler is a plain ``def`` (FastAPI runs it in its thread pool) calling one
 
 from __future__ import annotations
 
+from concurrent.futures.process import BrokenProcessPool
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
@@ -12,6 +13,7 @@ from fastapi import APIRouter, Query
 from idsice_core import evaluate as core
 from idsice_core.scenario import Scenario
 
+from .deps import ExecutorDep
 from .models import AttitudeOut, DeorbitOut, ErrorOut, EvaluationOut, LifetimeOut, SizingOut
 
 router = APIRouter(tags=["evaluation"])
@@ -23,10 +25,14 @@ Part = Literal["sizing", "attitude", "deorbit", "lifetime"]
 @router.post("/evaluate", response_model=EvaluationOut, response_model_exclude_unset=True, responses=_ERRORS)
 def evaluate(
     scenario: Scenario,
+    executor: ExecutorDep,
     parts: Annotated[list[Part] | None, Query(description="parts to compute (repeat the parameter); default all")] = None,
 ) -> dict:
     """Evaluate a scenario: sizing, attitude, de-orbit and lifetime (or the ``parts`` asked for)."""
-    return core.evaluate(scenario, parts=parts or core.PARTS)
+    try:
+        return core.evaluate(scenario, parts=parts or core.PARTS, executor=executor)
+    except BrokenProcessPool:  # a worker died (e.g. killed): answer from this process instead
+        return core.evaluate(scenario, parts=parts or core.PARTS)
 
 
 @router.post("/sizing", response_model=SizingOut, responses=_ERRORS)

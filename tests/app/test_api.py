@@ -204,6 +204,18 @@ def test_core_refusal_names_the_scenario_field(client, endpoint):
     assert "triangle inequality" in item["msg"]
 
 
+@pytest.mark.slow
+def test_worker_processes_give_the_same_numbers(tmp_path, baseline_json, evaluated):
+    """With IDSICE_EVALUATE_WORKERS the parts run in worker processes: same results, same errors."""
+    with TestClient(create_api_app(Settings(store_dir=tmp_path, evaluate_workers=2))) as pooled:
+        assert pooled.app.state.executor is not None
+        response = pooled.post(f"{API}/evaluate", json=baseline_json)
+        assert response.status_code == 200 and response.json() == evaluated
+        refused = pooled.post(f"{API}/evaluate", json={"spacecraft": {"inertia_override_kgm2": [1.0, 1.0, 5.0]}})
+        assert_error(refused, ["body", "spacecraft", "inertia_override_kgm2"], "ConfigurationError")
+    assert pooled.app.state.executor is None  # shut down with the application
+
+
 def test_evaluate_selected_parts(client, evaluated):
     response = client.post(f"{API}/evaluate?parts=lifetime&parts=sizing", json={})  # {} is the baseline, unnamed
     assert response.status_code == 200
