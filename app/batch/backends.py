@@ -16,6 +16,7 @@ so that a cancel takes effect quickly and a million-case study does not sit in m
 from __future__ import annotations
 
 import multiprocessing
+import os
 import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Iterator, Sequence
@@ -28,6 +29,12 @@ Chunk = Sequence[tuple[int, dict]]
 
 class BackendError(RuntimeError):
     """A backend could not start or lost its workers."""
+
+
+def _one_blas_thread_in_children() -> None:
+    """Worker processes inherit the environment: one OpenBLAS thread each (IDSICE's matrices
+    are tiny, and several workers on few cores only contend; as app.cli does for itself)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 class InProcessBackend:
@@ -87,6 +94,7 @@ class ProcessPoolBackend:
         if workers < 1:
             raise BackendError(f"workers must be at least 1, got {workers}")
         self.workers = workers
+        _one_blas_thread_in_children()
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
     def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
@@ -127,6 +135,7 @@ class DaskBackend:
         self._cluster = None
         try:
             if address is None:
+                _one_blas_thread_in_children()
                 self._cluster = distributed.LocalCluster(
                     host="127.0.0.1", n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 )
