@@ -23,7 +23,7 @@ Settling time: the last time any |Euler angle| exceeds 1 % of the largest initia
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
