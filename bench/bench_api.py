@@ -3,8 +3,9 @@
 Runs the real FastAPI application in-process through TestClient (no network) and reads the
 ``Server-Timing`` header, the time from the request entering the application to the
 response's start (validation, evaluation, serialisation). Also times the core's ``evaluate``
-alone, per part, and the cheap endpoints. Prints the minimum and the median over repeats:
-the machine is shared, so the minimum is the figure to compare.
+alone, per part, and the cheap endpoints. Prints the minimum and the median over repeats (the
+machine is shared: the minimum is the least disturbed figure; the target is judged on the
+median). ``--workers`` compares IDSICE_EVALUATE_WORKERS settings (0 = in the request thread).
 
 Usage: python bench/bench_api.py [--repeats N]
 """
@@ -38,43 +39,52 @@ def server_ms(response) -> float:
 
 def summarise(label: str, values_ms: list[float], target_ms: float | None = None) -> None:
     best, median = min(values_ms), statistics.median(values_ms)
-    verdict = "" if target_ms is None else ("  (target <= %g ms: %s)" % (target_ms, "met" if best <= target_ms else "NOT met"))
-    print(f"{label:<44} min {best:8.1f} ms   median {median:8.1f} ms   n={len(values_ms)}{verdict}")
+    verdict = "" if target_ms is None else ("  (target <= %g ms: %s)" % (target_ms, "met" if median <= target_ms else "NOT met"))
+    print(f"{label:<48} min {best:8.1f} ms   median {median:8.1f} ms   n={len(values_ms)}{verdict}", flush=True)
+
+
+def time_endpoint(client, method: str, path: str, body, repeats: int, status: int = 200) -> tuple[list[float], list[float]]:
+    """Server times (from Server-Timing) and in-process round trips, ms."""
+    server, wall = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        response = client.get(path) if method == "get" else client.post(path, json=body)
+        wall.append((time.perf_counter() - start) * 1e3)
+        assert response.status_code == status, response.text
+        server.append(server_ms(response))
+    return server, wall
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--workers", type=int, nargs="+", default=[0, 2, 3], help="IDSICE_EVALUATE_WORKERS values to compare")
     args = parser.parse_args()
 
     scenario = baseline_scenario()
     body = scenario.to_json_dict()
-    with tempfile.TemporaryDirectory() as store, TestClient(create_api_app(Settings(store_dir=store))) as client:
-        warm = client.post("/api/v1/evaluate", json=body)  # first call: imports, NRLMSIS start-up
-        assert warm.status_code == 200, warm.text
-        print(f"first POST /evaluate (cold): {server_ms(warm):.1f} ms; response {len(warm.content) / 1024:.0f} KiB")
-
-        endpoints = [("POST /api/v1/evaluate", "post", "/api/v1/evaluate", 300.0)]
-        endpoints += [(f"POST /api/v1/{p}", "post", f"/api/v1/{p}", None) for p in core.PARTS]
-        endpoints += [("GET /api/v1/health", "get", "/api/v1/health", None),
-                      ("GET /api/v1/scenarios/baseline", "get", "/api/v1/scenarios/baseline", None),
-                      ("POST /api/v1/evaluate, invalid (422)", "post422", "/api/v1/evaluate", None)]
-        for label, method, path, target in endpoints:
-            times, wall = [], []
-            for _ in range(args.repeats):
-                start = time.perf_counter()
-                if method == "get":
-                    response = client.get(path)
-                elif method == "post422":
-                    response = client.post(path, json={"attitude": {"duration_s": 1e9}})
-                else:
-                    response = client.post(path, json=body)
-                wall.append((time.perf_counter() - start) * 1e3)
-                assert response.status_code == (422 if method == "post422" else 200), response.text
-                times.append(server_ms(response))
-            summarise(f"{label} server time", times, target)
-            if target is not None:
-                summarise(f"{label} client round trip (in-process)", wall)
+    reference = None
+    for workers in args.workers:
+        with tempfile.TemporaryDirectory() as store, \
+                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=workers))) as client:
+            for _ in range(max(2, workers)):  # first calls: imports, NRLMSIS start-up, worker warm-up
+                warm = client.post("/api/v1/evaluate", json=body)
+                assert warm.status_code == 200, warm.text
+            if reference is None:
+                reference = warm.json()
+                print(f"POST /evaluate response: {len(warm.content) / 1024:.0f} KiB")
+            assert warm.json() == reference, "worker processes changed the numbers"
+            server, wall = time_endpoint(client, "post", "/api/v1/evaluate", body, args.repeats)
+            summarise(f"POST /evaluate, {workers} workers: server time", server, 300.0)
+            summarise(f"POST /evaluate, {workers} workers: round trip", wall)
+            if workers:
+                continue
+            for part in core.PARTS:
+                summarise(f"POST /{part}: server time", time_endpoint(client, "post", f"/api/v1/{part}", body, args.repeats)[0])
+            summarise("GET /health: server time", time_endpoint(client, "get", "/api/v1/health", None, args.repeats)[0])
+            summarise("GET /scenarios/baseline: server time", time_endpoint(client, "get", "/api/v1/scenarios/baseline", None, args.repeats)[0])
+            invalid = {"attitude": {"duration_s": 1e9}}
+            summarise("POST /evaluate invalid (422): server time", time_endpoint(client, "post", "/api/v1/evaluate", invalid, args.repeats, 422)[0])
 
     print()
     parts: dict[str, list[float]] = {p: [] for p in core.PARTS}
@@ -83,7 +93,7 @@ def main() -> int:
         start = time.perf_counter()
         core.evaluate(scenario, progress=lambda part, i, n, dt: dt is not None and parts[part].append(dt * 1e3))
         totals.append((time.perf_counter() - start) * 1e3)
-    summarise("core evaluate(baseline), all parts", totals)
+    summarise("core evaluate(baseline), in-process", totals)
     for part, values in parts.items():
         summarise(f"  {part}", values)
     return 0

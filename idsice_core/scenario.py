@@ -32,7 +32,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .environment import DEFAULT_EPOCH
 from .frame import DEFAULT_GAS_MOLES, FrameMaterial
-from .geometry import MAX_SAILS, PAPER_TABLE1_INERTIA_KGM2
+from .geometry import PAPER_TABLE1_INERTIA_KGM2
 
 SCHEMA_ID = "idsice-scenario/1"
 
@@ -44,7 +44,8 @@ LIMITS: dict[str, float] = {
     "attitude_steps_max": 20000,  # duration_s / control_period_s
     "deorbit_max_days_max": 60.0,  # Cowell with the spread: ~16 s for a 1U that stays up (CS); use the lifetime beyond
     "series_points_max": 5000,  # samples per returned time series
-    "failed_elements_max": 2 * MAX_SAILS,
+    "sail_count_max": 16,  # the torque-authority search grows fast with 2n (64 sails: ~30 s)
+    "failed_elements_max": 32,  # 2 * sail_count_max
 }
 
 _FRAME = FrameMaterial()
@@ -76,7 +77,7 @@ class SpacecraftSpec(_Section):
 
     cubesat_edge_m: float = Field(0.1, gt=0.0, le=10.0, description="CubeSat edge a, m")
     cubesat_mass_kg: float = Field(1.33, gt=0.0, le=1000.0, description="CubeSat mass m1, kg")
-    sail_count: int = Field(4, ge=2, le=MAX_SAILS, multiple_of=2, description="number of sails n (even)")
+    sail_count: int = Field(4, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
     sail_length_m: float = Field(8.0, gt=0.0, le=100.0, description="sail length l along z_b, m")
     sail_width_m: float = Field(2.0, gt=0.0, le=100.0, description="sail width w along y_b, m")
     sail_mass_kg: float = Field(0.0, ge=0.0, le=100.0, description="mass of one sail m3, kg")
@@ -157,7 +158,7 @@ class LqrSpec(_Section):
 class FailedElementSpec(_Section):
     """An element stuck at a fixed angle (frames.py numbering)."""
 
-    sail: int = Field(ge=0, le=MAX_SAILS - 1, description="sail index 0..n-1, in order of increasing y_b")
+    sail: int = Field(ge=0, le=int(LIMITS["sail_count_max"]) - 1, description="sail index 0..n-1, in order of increasing y_b")
     element: Literal[1, 2] = Field(description="1: top, z = +l/2; 2: bottom, z = -l/2")
     stuck_deg: float = Field(ge=-180.0, le=180.0, description="angle the element is stuck at, deg (0 = face-on)")
 
@@ -356,6 +357,7 @@ _LIMIT_BOUNDS = {
     (("attitude", "control_period_s"), "greater_than_equal"): "attitude_control_period_s_min",
     (("attitude", "series_points"), "less_than_equal"): "series_points_max",
     (("attitude", "failed_elements"), "too_long"): "failed_elements_max",
+    (("spacecraft", "sail_count"), "less_than_equal"): "sail_count_max",
     (("deorbit", "series_points"), "less_than_equal"): "series_points_max",
     (("deorbit", "max_days"), "less_than_equal"): "deorbit_max_days_max",
 }

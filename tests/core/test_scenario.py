@@ -251,6 +251,8 @@ def test_epoch_must_be_utc_and_in_range():
     ({"attitude": {"series_points": LIMITS["series_points_max"] + 1}}, "attitude.series_points", "series_points_max"),
     ({"deorbit": {"series_points": 10**6}}, "deorbit.series_points", "series_points_max"),
     ({"deorbit": {"max_days": LIMITS["deorbit_max_days_max"] * 2}}, "deorbit.max_days", "deorbit_max_days_max"),
+    ({"spacecraft": {"sail_count": LIMITS["sail_count_max"] + 2}}, "spacecraft.sail_count", "sail_count_max"),
+    ({"attitude": {"failed_elements": [{"sail": 0, "element": 1, "stuck_deg": 0}] * 33}}, "attitude.failed_elements", "failed_elements_max"),
 ])
 def test_limits_are_named(data, path, limit):
     (error,) = errors_of(data)
