@@ -306,11 +306,13 @@ class Allocator:
         i.e. at the previous attitude) with the pull towards the operating point, then the
         loads are evaluated at ``flow_body``; more least-change Newton steps follow only if
         the realised torque misses the command by more than ``tracking_tolerance_rel``.
+        Without ``predicted`` (the first period) the command is solved with :meth:`solve`.
         """
+        if predicted is None:  # first period: no earlier evaluation, solve it outright
+            result = self.solve(target, flow_body, previous, polish=False)
+            tol = self.settings.tracking_tolerance_rel * max(math.sqrt(float(target @ target)), self.floor)
+            return result.deltas_rad, result.loads, max(result.iterations, 1), bool(np.linalg.norm(result.residual_Nm) <= tol)
         iterations = 0
-        if predicted is None:
-            predicted = self.loads(previous, flow_body)
-            iterations = 1
         deltas = self._pull_step(previous, predicted.torque_jacobian, predicted.torque_Nm, target)
         loads = self.loads(deltas, flow_body)
         iterations += 1

@@ -42,7 +42,7 @@ from .dynamics import (
     linear_model,
 )
 from .environment import orbital_rate
-from .errors import ConfigurationError, ControlDesignError, check_finite, check_range
+from .errors import ConfigurationError, ControlDesignError, NumericalError, check_finite, check_range
 from .geometry import PAPER_TABLE1_INERTIA_KGM2, Configuration
 from .lqr import LqrWeights, lqr_finite, lqr_infinite
 from .motor import Motor, motor_energy
@@ -285,8 +285,10 @@ def _gain_rows(case: AttitudeCase, steps: int, period: float):
 def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     """Run the closed loop of ``case`` and the linear model beside it (see the module text).
 
-    About 0.15-0.2 s for the Table 1 case (3000 periods, one loads evaluation per period
-    in steady tracking); see bench/bench_attitude.py.
+    The run covers duration_s rounded down to whole control periods. About 0.2 s for the
+    Table 1 case (3000 periods, one loads evaluation per period in steady tracking); see
+    bench/bench_attitude.py. Raises NumericalError if the attitude reaches pitch = +-90 deg,
+    where the Euler-angle feedback of Eq. (31) is singular.
     """
     duration, period, steps = _check_timing(case.duration_s, case.control_period_s)
     w0 = case.orbital_rate_rad_s
@@ -325,6 +327,11 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
         roll, pitch, yaw = atan2(-l21, l22), asin(max(-1.0, min(1.0, l20))), atan2(-l10, l00)
         rx, ry, rz = wx + w0 * l01, wy + w0 * l11, wz + w0 * l21
         cp, sp, ct, st = cos(yaw), sin(yaw), cos(pitch), sin(pitch)
+        if ct < 1e-6:
+            raise NumericalError(
+                f"the attitude reached pitch = {math.degrees(pitch):.1f} deg at t = {k * period:g} s, where the Euler-angle LQR feedback is singular",
+                parameter="initial_euler_rad",
+            )
         droll = (cp * rx - sp * ry) / ct
         x = (roll, pitch, yaw, droll, sp * rx + cp * ry, rz - st * droll)
         g0, g1, g2 = gains[k]
