@@ -24,7 +24,11 @@ deorbit
     ``cd``, ``area_m2``, ``mass_kg``, ``spread_reentry_s`` {``f107_70``, ``f107_150``,
     ``f107_250``} and ``series``.
 lifetime
-    ``days``, ``reentered``, ``method`` and ``compliance`` {``rule_25y``, ``rule_5y``}.
+    ``days`` (None without re-entry within 100 years), ``reentered``, ``method``,
+    ``message`` and ``compliance`` {``rule_25y``, ``rule_5y``}.
+
+Units at the boundary: km, deg, deg/s and days in the scenario; the results keep the
+scenario's units for angles and altitudes (``euler_deg``, ``altitude_km``) and SI otherwise.
 """
 
 from __future__ import annotations

@@ -16,8 +16,8 @@ omitted field takes the value of the paper's baseline (Qu, Xu, Luo 2019):
 The limits on the work one scenario may ask for (``LIMITS``) are enforced here, so a file,
 a REST request and a slider all meet the same bounds; the message names the limit.
 
-This module is pure (pydantic only). :mod:`idsice_core.evaluate` turns a scenario into SI
-inputs of the core models and into results.
+Like all of ``idsice_core`` it imports no web library. :mod:`idsice_core.evaluate` turns a
+scenario into SI inputs of the core models and into results.
 """
 
 from __future__ import annotations
@@ -60,12 +60,13 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
 
 
-def _cross_error(loc: tuple, message: str, value: Any, limit_name: str | None = None) -> ValidationError:
-    """A validation error at ``loc`` (relative to the model being validated)."""
-    ctx = {"reason": message} if limit_name is None else {"reason": message, "limit": limit_name}
-    kind = "limit_exceeded" if limit_name else "inconsistent"
+def _cross_error(loc: tuple, message: str, value: Any) -> ValidationError:
+    """A cross-field ("inconsistent") error at ``loc``, relative to the model being validated.
+
+    Raised from a model validator, pydantic keeps the location and prefixes the parents'.
+    """
     return ValidationError.from_exception_data(
-        "Scenario", [InitErrorDetails(type=PydanticCustomError(kind, "{reason}", ctx), loc=loc, input=value)]
+        "Scenario", [InitErrorDetails(type=PydanticCustomError("inconsistent", "{reason}", {"reason": message}), loc=loc, input=value)]
     )
 
 
