@@ -139,6 +139,14 @@ class StudyJobs:
         if state in ("interrupted", "cancelled", "failed"):
             self._queue(job_id)
 
+    def close(self, *, wait: bool = True) -> None:
+        """Cancel every queued or running job of this application and stop its runner thread."""
+        with self._lock:
+            events = list(self._cancel.values())
+        for event in events:
+            event.set()
+        self._runner.shutdown(wait=wait, cancel_futures=True)
+
     def purge(self, job_id: str) -> None:
         self.cancel(job_id)
         shutil.rmtree(self.path_of(job_id), ignore_errors=True)

@@ -1,0 +1,221 @@
+"""REST batch studies (/api/v1/studies) through FastAPI's TestClient and a real uvicorn server."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import socket
+import threading
+import time
+
+import httpx
+import pytest
+import uvicorn
+from fastapi.testclient import TestClient
+
+from app.api import create_api_app
+from app.api.studies import StudyJobs, studies_directory
+from app.batch import StudyJob
+from app.settings import Settings
+from idsice_core.batch import Case, evaluate_case
+from idsice_core.study import generate_cases, load_study
+
+STUDY = {
+    "name": "API study",
+    "axes": [{"path": "environment.f107", "values": [110.0, 230.0]},
+             {"path": "orbit.perigee_alt_km", "values": [325.0, 700.0]}],
+    "outputs": ["deorbit.reentry_s", "sizing.total_mass_kg"],
+}
+#: 96 de-orbit cases with the solar-activity spread (four propagations each): seconds of work
+LONG = {"axes": [{"path": "deorbit.mass_kg", "range": {"start": 1.5, "stop": 2.5, "num": 48}},
+                 {"path": "environment.f107", "values": [120.0, 200.0]}],
+        "outputs": ["deorbit.reentry_s", "deorbit.spread_reentry_s.f107_70"]}
+
+
+@pytest.fixture
+def settings(tmp_path, monkeypatch):
+    monkeypatch.setenv("IDSICE_STUDY_WORKERS", "1")  # run jobs in the server process: fast start
+    return Settings(store_dir=tmp_path / "scenarios")
+
+
+@pytest.fixture
+def client(settings):
+    app = create_api_app(settings)
+    with TestClient(app) as c:
+        yield c
+    jobs = getattr(app.state, "study_jobs", None)
+    if jobs is not None:
+        jobs.close()
+
+
+def wait_for(get, predicate, timeout_s: float = 60.0):
+    deadline = time.monotonic() + timeout_s
+    while True:
+        status = get()
+        if predicate(status) or time.monotonic() > deadline:
+            return status
+        time.sleep(0.05)
+
+
+def finished(status: dict) -> bool:
+    return status["state"] not in ("queued", "running")
+
+
+def test_post_starts_a_job_and_results_match_single_evaluation(client):
+    r = client.post("/api/v1/studies", json=STUDY)
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert len(job["id"]) == 32 and job["state"] in ("queued", "running", "done") and job["n_cases"] == 4
+    status = wait_for(lambda: client.get(job["urls"]["status"]).json(), finished)
+    assert status["state"] == "done" and status["n_done"] == 4 and status["n_failed"] == 2 and status["progress"] == 1.0
+    assert status["backend"] == "inprocess" and status["cases_per_s"] > 0
+    assert any(s["id"] == job["id"] for s in client.get("/api/v1/studies").json())
+
+    body = client.get(job["urls"]["results"]).json()
+    study = load_study(STUDY)
+    assert body["columns"] == study.columns() and body["state"] == "done" and len(body["rows"]) == 4
+    table = generate_cases(study)
+    for values in body["rows"]:
+        row = dict(zip(body["columns"], values))
+        ref = evaluate_case(study, Case(row["case"], table.case_values(row["case"])))
+        assert row["status"] == ref["status"] and row["error"] == ref["error"]
+        if ref["status"] == "ok":
+            assert abs(row["deorbit.reentry_s"] / ref["deorbit.reentry_s"] - 1.0) < 5e-3
+            assert row["sizing.total_mass_kg"] == ref["sizing.total_mass_kg"] == 2.0
+        else:
+            assert row["orbit.perigee_alt_km"] == 700.0 and row["deorbit.reentry_s"] is None
+
+    r = client.get(job["urls"]["results"], params={"format": "csv"})
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    assert [float(x["deorbit.reentry_s"]) if x["deorbit.reentry_s"] else None for x in rows] == \
+        [dict(zip(body["columns"], v))["deorbit.reentry_s"] for v in body["rows"]]
+    page = client.get(job["urls"]["results"], params={"offset": 1, "limit": 2}).json()
+    assert [v[0] for v in page["rows"]] == [1, 2]
+
+
+@pytest.mark.parametrize("body, path, expect", [
+    ({**STUDY, "axes": "f107"}, "axes", "valid list"),
+    ({**STUDY, "design": {"kind": "random", "samples": 0}}, "design.samples", "greater than or equal to 1"),
+    ({**STUDY, "sweep": True}, "sweep", "Extra inputs"),
+    ({**STUDY, "axes": [{"path": "environment.f10_7", "values": [100]}]}, "axes.0.path", "valid: atmosphere, f107"),
+    ({**STUDY, "axes": []}, "axes", "at least one axis"),
+    ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "range": {"start": 1, "stop": 3, "num": 1001}},
+                        {"path": "deorbit.area_m2", "range": {"start": 10, "stop": 90, "num": 1000}}]},
+     "axes", "the limit cases_max is 1000000"),
+    ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "values": [0.0]}]}, "axes.0.values.0", "greater than 0"),
+])
+def test_invalid_studies_answer_422_naming_the_field(client, body, path, expect):
+    r = client.post("/api/v1/studies", json=body)
+    assert r.status_code == 422, r.text
+    item = r.json()["detail"][0]
+    assert item["loc"][0] == "body" and item["path"] == path and expect in item["msg"]
+    assert client.get("/api/v1/studies").json() == []  # nothing was queued
+
+
+def test_unknown_and_malformed_ids_and_queries(client):
+    missing = "0" * 32
+    assert client.get(f"/api/v1/studies/{missing}").status_code == 404
+    assert client.get(f"/api/v1/studies/{missing}/results").status_code == 404
+    assert client.delete(f"/api/v1/studies/{missing}").status_code == 404
+    r = client.get("/api/v1/studies/../../etc")
+    assert r.status_code in (404, 422)
+    r = client.get("/api/v1/studies/not-an-id")
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "job_id"
+    job = client.post("/api/v1/studies", json=STUDY).json()
+    r = client.get(job["urls"]["results"], params={"format": "xml"})
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "format"
+    r = client.get(job["urls"]["results"], params={"fmt": "csv"})
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "fmt"
+
+
+def test_catalogue_lists_outputs_and_limits(client):
+    body = client.get("/api/v1/studies/catalogue").json()
+    assert body["outputs"]["deorbit.reentry_s"]["unit"] == "s"
+    assert body["limits"]["cases_max"] == 1_000_000
+    assert body["schema"]["title"] == "IDSICE study (idsice-study/1)"
+
+
+def test_delete_cancels_and_resume_finishes_without_redoing_cases(client, settings):
+    job = client.post("/api/v1/studies", json=LONG).json()
+    url = job["urls"]["status"]
+    wait_for(lambda: client.get(url).json(), lambda s: s["n_done"] > 0 or finished(s))
+    r = client.delete(url)
+    assert r.status_code == 200
+    status = wait_for(lambda: client.get(url).json(), finished)
+    assert status["state"] == "cancelled" and 0 < status["n_done"] < 96
+    partial = client.get(job["urls"]["results"]).json()
+    assert partial["state"] == "cancelled" and len(partial["rows"]) == status["n_done"]
+
+    chunks = studies_directory(settings) / job["id"] / "chunks"
+    before = {p.name: p.stat().st_mtime_ns for p in chunks.glob("c*.json")}
+    r = client.post(f"{url}/resume")
+    assert r.status_code == 202
+    status = wait_for(lambda: client.get(url).json(), finished)
+    assert status["state"] == "done" and status["n_done"] == 96 and status["n_failed"] == 0
+    after = {p.name: p.stat().st_mtime_ns for p in chunks.glob("c*.json")}
+    assert all(after[name] == stamp for name, stamp in before.items())
+    rows = client.get(job["urls"]["results"]).json()["rows"]
+    assert [v[0] for v in rows] == list(range(96))
+    # heavier and weaker solar activity: longer re-entries, every case
+    cols = client.get(url).json()["columns"]
+    for v in rows:
+        row = dict(zip(cols, v))
+        assert row["deorbit.spread_reentry_s.f107_70"] > row["deorbit.reentry_s"] > 3600.0
+
+    assert client.delete(url, params={"purge": "true"}).status_code == 204
+    assert client.get(url).status_code == 404
+
+
+def test_a_job_found_running_after_a_restart_is_interrupted_and_resumable(settings):
+    directory = studies_directory(settings)
+    job_id = "ab" * 16
+    job = StudyJob(directory / job_id, load_study(STUDY))
+    job.mark("running")  # as left by a server that stopped mid-run
+    app = create_api_app(settings)
+    with TestClient(app) as client:
+        status = client.get(f"/api/v1/studies/{job_id}").json()
+        assert status["state"] == "interrupted" and "server stopped" in status["error"]
+        client.post(f"/api/v1/studies/{job_id}/resume")
+        status = wait_for(lambda: client.get(f"/api/v1/studies/{job_id}").json(), finished)
+        assert status["state"] == "done" and status["n_done"] == 4
+    app.state.study_jobs.close()
+
+
+@pytest.fixture
+def live_server(settings):
+    """A real uvicorn server on 127.0.0.1 (random port) in a thread."""
+    app = create_api_app(settings)
+    config = uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning", lifespan="off")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started and time.monotonic() < deadline:
+        time.sleep(0.02)
+    port = server.servers[0].sockets[0].getsockname()[1]
+    yield f"http://127.0.0.1:{port}", port
+    server.should_exit = True
+    thread.join(timeout=10)
+    jobs = getattr(app.state, "study_jobs", None)
+    if jobs is not None:
+        jobs.close()
+
+
+def test_a_job_survives_its_client_disconnecting(live_server):
+    base, port = live_server
+    body = json.dumps(STUDY).encode()
+    request = (f"POST /api/v1/studies HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n"
+               f"Content-Length: {len(body)}\r\nConnection: close\r\n\r\n").encode() + body
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as raw:
+        raw.sendall(request)
+        # hang up at once, without reading the answer
+    with httpx.Client(base_url=base, timeout=10) as http:
+        jobs = wait_for(lambda: http.get("/api/v1/studies").json(), lambda js: len(js) == 1, timeout_s=20)
+        assert len(jobs) == 1
+        url = f"/api/v1/studies/{jobs[0]['id']}"
+        status = wait_for(lambda: http.get(url).json(), finished)
+        assert status["state"] == "done" and status["n_done"] == 4 and status["n_failed"] == 2
+        rows = http.get(f"{url}/results").json()["rows"]
+        assert len(rows) == 4 and rows[0][1] == "ok" and rows[0][5] > 3600.0
