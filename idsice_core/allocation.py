@@ -70,8 +70,8 @@ class AllocationSettings:
     face-on through edge-on). bias_pull: pull towards the operating point per iteration, in
     [0, 1], in the 1 Hz closed loop (the null-space part of the angles decays by this
     fraction per period). max_iterations: loads evaluations per allocation. tolerance_rel: stop when
-    |residual| <= tolerance_rel * max(|M_cmd|, torque_floor_Nm) (None = 1e-6 q A (a + n w),
-    ~6e-9 N m at 500 km); tracking_tolerance_rel is the
+    |residual| <= tolerance_rel * max(|M_cmd|, torque_floor_Nm) (None = 1e-9 q A (a + n w),
+    ~6e-12 N m at 500 km); tracking_tolerance_rel is the
     same for one period of the closed loop, where the next period corrects what is left. damping_rel: Levenberg
     damping relative to the mean squared Jacobian row norm. max_step_rad: trust region of
     one Gauss-Newton step (largest element change), rad.
@@ -80,7 +80,7 @@ class AllocationSettings:
     bias_rad: float = math.radians(2.0)
     angle_limits_rad: tuple[float, float] = (0.0, math.pi)
     bias_pull: float = 0.2
-    max_iterations: int = 30
+    max_iterations: int = 50
     tolerance_rel: float = 1e-3
     tracking_tolerance_rel: float = 0.01
     torque_floor_Nm: float | None = None
@@ -221,9 +221,9 @@ class Allocator:
         self.plain = not (self.any_stuck or self.rate_limited or self.step)
         self.mid, self.half_width = 0.5 * (float(lo) + float(hi)), 0.5 * (float(hi) - float(lo))
         self.tracking_tol2 = settings.tracking_tolerance_rel**2
-        # tolerances never go below a millionth of the sails' torque scale q A (a + n w)
+        # tolerances never go below 1e-9 of the sails' torque scale q A (a + n w)
         scale = flow.dynamic_pressure_Pa * config.total_sail_area_m2 * config.frame_width_m
-        self.floor = settings.torque_floor_Nm if settings.torque_floor_Nm is not None else max(1e-6 * scale, 1e-300)
+        self.floor = settings.torque_floor_Nm if settings.torque_floor_Nm is not None else max(1e-9 * scale, 1e-300)
         self.floor2 = self.floor**2
 
     def loads(self, deltas: np.ndarray, flow_body: np.ndarray) -> Loads:
@@ -389,7 +389,7 @@ class Allocator:
                 break
             deltas, loads, residual, error = trial, trial_loads, trial_residual, trial_error
         if polish and error <= tol:
-            # move towards the operating point, restore the torque with up to three Newton
+            # move towards the operating point, restore the torque with up to six Newton
             # corrections, keep the move if it got closer; halve the pull when it did not
             distance = float(np.abs(deltas - self.reference).sum())
             pull = 1.0
@@ -399,7 +399,7 @@ class Allocator:
                 iterations += 1
                 trial_residual = trial_loads.torque_Nm - target
                 trial_error = math.sqrt(float(trial_residual @ trial_residual))
-                for _ in range(3):
+                for _ in range(6):
                     if trial_error <= tol or iterations >= limit:
                         break
                     trial = self.step_towards(trial, trial_loads.torque_jacobian, trial_loads.torque_Nm, target, lo, hi, 0.0)

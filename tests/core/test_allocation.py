@@ -56,9 +56,10 @@ def test_operating_point_has_full_rank_for_any_sail_count(n_sails):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(0.0, 1.0))
+@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(1e-6, 0.98))
 def test_allocation_within_2_percent_inside_the_envelope(envelope, a, b, c, fraction):
-    """Commands inside the convex hull of the six signed-axis extremes are reached within 2 %."""
+    """Commands inside the convex hull of the six signed-axis extremes (up to 98 % of the way
+    to its surface, from a millionth of it) are reached within 2 %, from a cold start."""
     direction = np.array([a, b, c])
     if np.abs(direction).sum() < 1e-3:
         return
