@@ -44,12 +44,19 @@ from typing import Callable, Iterable
 import numpy as np
 
 from . import aero, authority, frame
+from .allocation import StuckElement
 from .atmosphere import SpaceWeather
+from .attitude import AttitudeCase, simulate_attitude
 from .constants import SECONDS_PER_DAY
 from .environment import flow_condition
 from .errors import IdsiceError, NumericalError
 from .geometry import Configuration, Mode
+from .lifetime import estimate_lifetime
+from .lqr import LqrWeights
+from .motor import Motor
+from .orbit import DeorbitCase, OrbitElements, ballistic_properties, propagate_deorbit, reentry_spread
 from .scenario import Scenario
+from .solar import SolarCycle
 
 PARTS: tuple[str, ...] = ("sizing", "attitude", "deorbit", "lifetime")
 
@@ -96,10 +103,8 @@ def space_weather(scenario: Scenario) -> SpaceWeather:
         return SpaceWeather(f107=env.f107, f107a=env.f107a, ap=env.ap)
 
 
-def orbit_space_weather(scenario: Scenario):
+def orbit_space_weather(scenario: Scenario) -> SpaceWeather | SolarCycle:
     """Space weather of the de-orbit and lifetime: the solar cycle if given, else the constant indices."""
-    from .solar import SolarCycle
-
     env = scenario.environment
     cycle = env.solar_cycle
     if cycle is None:
@@ -196,13 +201,8 @@ def evaluate_sizing(scenario: Scenario) -> dict:
         })
 
 
-def attitude_case(scenario: Scenario):
+def attitude_case(scenario: Scenario) -> AttitudeCase:
     """The :class:`~idsice_core.attitude.AttitudeCase` of the scenario (SI, rad)."""
-    from .allocation import StuckElement
-    from .attitude import AttitudeCase
-    from .lqr import LqrWeights
-    from .motor import Motor
-
     att, m = scenario.attitude, scenario.motor
     config = configuration(scenario)
     surface = surface_model(scenario)
@@ -228,8 +228,6 @@ def attitude_case(scenario: Scenario):
 
 def evaluate_attitude(scenario: Scenario) -> dict:
     """Closed-loop attitude control (Table 1 case): settle times, torque, energy and the series."""
-    from .attitude import simulate_attitude
-
     with _numerics("attitude"):
         case = attitude_case(scenario)
         with _at("attitude", {"weights": "lqr", "horizon": "lqr.horizon", "failed": "failed_elements",
@@ -263,10 +261,8 @@ def evaluate_attitude(scenario: Scenario) -> dict:
         })
 
 
-def orbit_elements(scenario: Scenario):
+def orbit_elements(scenario: Scenario) -> OrbitElements:
     """The scenario's initial :class:`~idsice_core.orbit.OrbitElements` (SI, rad)."""
-    from .orbit import OrbitElements
-
     o = scenario.orbit
     with _at("orbit", {"perigee_alt_m": "perigee_alt_km", "apogee_alt_m": "apogee_alt_km", "inclination_rad": "inclination_deg",
                        "raan_rad": "raan_deg", "arg_perigee_rad": "arg_perigee_deg", "true_anomaly_rad": "true_anomaly_deg"}):
@@ -283,8 +279,6 @@ def ballistic_data(scenario: Scenario) -> tuple[float, float, float]:
     The model (:func:`idsice_core.orbit.ballistic_properties`) uses the deorbit mode and the
     flow on a circular orbit at the perigee altitude.
     """
-    from .orbit import ballistic_properties
-
     d = scenario.deorbit
     config = configuration(scenario)
     mass = config.total_mass_kg if d.mass_kg is None else d.mass_kg
@@ -297,10 +291,8 @@ def ballistic_data(scenario: Scenario) -> tuple[float, float, float]:
     return mass, float(cd if d.cd is None else d.cd), float(area if d.area_m2 is None else d.area_m2)
 
 
-def deorbit_case(scenario: Scenario, *, max_duration_s: float | None = None):
+def deorbit_case(scenario: Scenario, *, max_duration_s: float | None = None) -> DeorbitCase:
     """The :class:`~idsice_core.orbit.DeorbitCase` of the scenario (SI)."""
-    from .orbit import DeorbitCase
-
     d = scenario.deorbit
     mass, cd, area = ballistic_data(scenario)
     with _at("deorbit", {"end_alt_m": "end_alt_km", "max_duration_s": "max_days", "perigee_alt_m": "orbit.perigee_alt_km",
@@ -315,8 +307,6 @@ def deorbit_case(scenario: Scenario, *, max_duration_s: float | None = None):
 
 def evaluate_deorbit(scenario: Scenario) -> dict:
     """Numerical de-orbit (Table 3 case, Fig. 12): re-entry time, its solar-activity spread, the series."""
-    from .orbit import propagate_deorbit, reentry_spread
-
     with _numerics("deorbit"):
         case = deorbit_case(scenario)
         with _at("deorbit"):
@@ -344,8 +334,6 @@ def evaluate_deorbit(scenario: Scenario) -> dict:
 
 def evaluate_lifetime(scenario: Scenario) -> dict:
     """Orbital lifetime of the de-orbit configuration and the 25-year / 5-year rules."""
-    from .lifetime import estimate_lifetime
-
     with _numerics("lifetime"):
         case = deorbit_case(scenario)
         with _at("deorbit"):

@@ -84,9 +84,9 @@ class AttitudeOut(_Out):
 
     linear_settle_s: float | None
     settle_s: float | None = Field(description="closed loop; null if it does not settle")
-    peak_torque_Nm: float
-    torque_error_rel: float
-    energy_J: float
+    peak_torque_Nm: float = Field(description="largest |component| of the commanded torque")
+    torque_error_rel: float = Field(description="max |realised - commanded| / max |commanded| (vector norms)")
+    energy_J: float = Field(description="motor energy, the paper's method (rated power x run time)")
     energy_per_element_J: list[float]
     series: AttitudeSeriesOut
 

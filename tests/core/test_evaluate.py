@@ -154,3 +154,111 @@ def test_core_stays_free_of_web_libraries():
             "print(bad); sys.exit(1 if bad else 0)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+# --- attitude -------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def baseline_attitude():
+    return ev.evaluate_attitude(baseline_scenario())
+
+
+def test_attitude_table1_settles_within_1500_s(baseline_attitude):
+    # Fig. 9: "the Euler angles will converge to zero within 1500 s"
+    assert baseline_attitude["settle_s"] is not None and 0 < baseline_attitude["settle_s"] <= 1500.0
+    assert baseline_attitude["linear_settle_s"] is not None and 0 < baseline_attitude["linear_settle_s"] <= 1500.0
+
+
+def test_attitude_series_are_sampled_in_boundary_units(baseline_attitude):
+    s = baseline_attitude["series"]
+    att = baseline_scenario().attitude
+    assert len(s["t_s"]) <= att.series_points and s["t_s"][0] == 0.0
+    assert s["t_s"][-1] == pytest.approx(att.duration_s)
+    assert s["euler_deg"][0] == pytest.approx(list(att.initial_euler_deg), rel=1e-12)  # rad -> deg at the boundary
+    assert s["linear_euler_deg"][0] == pytest.approx(list(att.initial_euler_deg), rel=1e-12)
+    assert all(len(row) == 8 for row in s["deltas_deg"]) and s["element_labels"][:2] == ["s0e1", "s0e2"]
+    n = len(s["t_s"])
+    for key in ("euler_deg", "rates_deg_s", "torque_cmd_Nm", "torque_real_Nm", "deltas_deg", "drag_N", "energy_J"):
+        assert len(s[key]) == n, key
+    # the sampled series is a subset of the full run, whose peak is reported
+    peak = max(abs(c) for row in s["torque_cmd_Nm"] for c in row)  # largest |component|
+    assert peak <= baseline_attitude["peak_torque_Nm"] and peak >= 0.5 * baseline_attitude["peak_torque_Nm"]
+
+
+def test_attitude_energy_adds_up(baseline_attitude):
+    assert baseline_attitude["energy_J"] == pytest.approx(sum(baseline_attitude["energy_per_element_J"]), rel=1e-12)
+    assert baseline_attitude["series"]["energy_J"][-1] == pytest.approx(baseline_attitude["energy_J"], rel=1e-12)
+    assert len(baseline_attitude["energy_per_element_J"]) == 8
+
+
+def test_attitude_stuck_element_holds_its_angle():
+    from idsice_core.frames import element_index
+
+    scenario = load_scenario({"attitude": {"failed_elements": [{"sail": 2, "element": 2, "stuck_deg": 80.0}], "series_points": 50}})
+    result = ev.evaluate_attitude(scenario)
+    column = element_index(2, 2, 4)
+    assert result["series"]["element_labels"][column] == "s2e2"
+    assert all(row[column] == pytest.approx(80.0, abs=1e-9) for row in result["series"]["deltas_deg"])
+    assert result["energy_per_element_J"][column] == 0.0  # a stuck motor does not turn
+
+
+# --- de-orbit and lifetime ------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def baseline_deorbit():
+    return ev.evaluate_deorbit(baseline_scenario())
+
+
+def test_deorbit_table3(baseline_deorbit):
+    d = baseline_deorbit
+    assert (d["mass_kg"], d["cd"], d["area_m2"]) == (2.0, 2.2, 64.0)  # Table 3 and the paper's Cd
+    assert d["reentered"] and 2 * 3600 <= d["reentry_s"] <= 4 * 3600  # "within 3 hours" (3.3 h at F10.7 = 150)
+    spread = d["spread_reentry_s"]
+    assert spread["f107_70"] > spread["f107_150"] > spread["f107_250"]
+    assert spread["f107_150"] == pytest.approx(d["reentry_s"], rel=1e-6)  # same environment as the baseline
+    s = d["series"]
+    assert s["t_s"][-1] == pytest.approx(d["reentry_s"], rel=1e-9)  # the last sample is the re-entry point
+    assert s["altitude_km"][-1] == pytest.approx(baseline_scenario().deorbit.end_alt_km, abs=0.5)
+    assert s["perigee_alt_km"][0] == pytest.approx(330.0, abs=0.5) and s["apogee_alt_km"][0] == pytest.approx(685.0, abs=0.5)
+    assert s["semi_major_axis_km"][0] == pytest.approx(6378.137 + (330 + 685) / 2, abs=0.5)
+
+
+def test_deorbit_ballistic_data_from_the_model_match_eq28():
+    """cd/area null: DO sails face-on (Eq. 28) plus the cube's face, n l w + a^2."""
+    modelled = ev.evaluate_deorbit(load_scenario({"deorbit": {"cd": None, "area_m2": None, "mass_kg": None, "max_days": 0.01}}))
+    assert modelled["area_m2"] == pytest.approx(64.0 + 0.01, rel=1e-12)
+    assert modelled["mass_kg"] == pytest.approx(2.0, abs=1e-12)
+    face_on = ev.evaluate_sizing(load_scenario({"attitude": {"altitude_km": 330.0}}))["cd_face_on"]
+    assert modelled["cd"] == pytest.approx(face_on, rel=2e-3)  # the cube is 0.016 % of the area
+    assert not modelled["reentered"] and modelled["reentry_s"] is None and "days" in modelled["message"]
+
+
+def test_lifetime_of_the_baseline_is_its_deorbit(baseline_deorbit):
+    life = ev.evaluate_lifetime(baseline_scenario())
+    assert life["reentered"] and life["days"] * 86400.0 == pytest.approx(baseline_deorbit["reentry_s"], rel=1e-3)
+    assert life["compliance"] == {"rule_25y": True, "rule_5y": True}
+
+
+def test_lifetime_orders_with_drag_area():
+    days = {}
+    for mode in ("DO", "OF", "CS"):
+        scenario = load_scenario({"deorbit": {"mode": mode, "cd": None, "area_m2": None, "mass_kg": None}})
+        days[mode] = ev.evaluate_lifetime(scenario)["days"]
+    assert days["DO"] < days["OF"] < days["CS"]  # face-on sails, edge-on sails, the stowed 1U
+
+
+def test_solar_cycle_maximum_shortens_the_deorbit():
+    def reentry(phase_deg):
+        cycle = {"f107_min": 70, "f107_max": 250, "phase_deg": phase_deg}
+        return ev.evaluate_deorbit(load_scenario({"environment": {"solar_cycle": cycle}}))["reentry_s"]
+
+    at_min, at_max = reentry(0.0), reentry(180.0)
+    spread = ev.evaluate_deorbit(baseline_scenario())["spread_reentry_s"]
+    assert at_max < at_min
+    assert at_min == pytest.approx(spread["f107_70"], rel=0.05)  # ~constant over hours: the cycle's minimum
+    assert at_max == pytest.approx(spread["f107_250"], rel=0.05)
+
+
+def test_deorbit_errors_name_the_scenario_field():
+    broken = baseline_scenario().model_copy(update={"deorbit": baseline_scenario().deorbit.model_copy(update={"end_alt_km": 500.0})})
+    with pytest.raises(IdsiceError) as info:
+        ev.deorbit_case(broken)  # model_copy skips validation; the core refuses the end altitude
+    assert info.value.parameter in ("deorbit.end_alt_km", "orbit.perigee_alt_km")
