@@ -19,8 +19,14 @@ Method (Gauss-Newton on the analytic Jacobian of :func:`idsice_core.loads.sail_l
     solution). A small Levenberg damping keeps the 3 x 3 normal matrix invertible.
     Bounds: the element angle limits, the rated-speed travel per control period around the
     previous period's angles, and stuck elements (their columns removed, angles held).
-    Angles that hit a bound are frozen and the step is re-solved with the rest (active set).
-    Optional quantisation rounds to the motor step. Warm start: the previous angles.
+    Angles that hit a bound are frozen and the step is re-solved with the rest (active set);
+    a trust region (``max_step_rad``) and backtracking on the residual keep large commands
+    convergent. Optional quantisation rounds to the motor step. Warm start: the previous
+    angles. A single allocation (:func:`allocate`) first reaches the command with
+    least-change steps, then "polishes": it moves along the torque constraint towards the
+    operating point (Newton steps restore the torque). In the 1 Hz closed loop
+    (:meth:`Allocator.track`) one step per period with a partial pull, evaluated once,
+    usually meets the 1 % tracking tolerance.
 """
 
 from __future__ import annotations
