@@ -98,6 +98,9 @@ PREDICTOR_TOLERANCE_FRACTION = 0.1
 #: A fixed-point correction larger than this fraction of the radius means the iteration
 #: diverges: the step is halved at once.
 DIVERGENCE_FRACTION = 0.01
+#: The Newton matrix is rebuilt with the evaluated drag when the drag's terms in it
+#: (h^2 |a_drag| / H + 2 h |a_drag| / v) exceed this; below, the guessed drag's matrix is kept.
+NEWTON_DRAG_SHARE = 1e-3
 #: Scale height continuing the density above ATMOSPHERE_TOP_M, m (Vallado Table 8-4, 1000 km band).
 TOP_SCALE_HEIGHT_M = 268e3
 
@@ -318,6 +321,33 @@ PAPER_TABLE3_AREA_M2 = 64.0
 PAPER_TABLE3_CD = 2.2
 
 
+def kepler_arcs(r0_m, v0_m_s, dt_s, mu: float = MU_EARTH, iterations: int = 8):
+    """Two-body positions and velocities (..., k, 3) reached from states (..., 3) after times
+    dt_s (..., k), for elliptic orbits: Lagrange's f and g in the change of eccentric
+    anomaly, Kepler's equation solved by Newton's method (Vallado Algorithm 8 in E)."""
+    r0 = np.asarray(r0_m, float)[..., None, :]
+    v0 = np.asarray(v0_m_s, float)[..., None, :]
+    dt = np.asarray(dt_s, float)
+    r0n = np.linalg.norm(r0, axis=-1)
+    a = 1.0 / (2.0 / r0n - np.sum(v0 * v0, axis=-1) / mu)
+    sqrt_a = np.sqrt(a)
+    n = np.sqrt(mu / a**3)
+    e_cos = 1.0 - r0n / a  # e cos E0
+    e_sin = np.sum(r0 * v0, axis=-1) / (np.sqrt(mu) * sqrt_a)  # e sin E0
+    dm = n * dt
+    de = dm.copy()
+    for _ in range(iterations):
+        sin_de, cos_de = np.sin(de), np.cos(de)
+        de = de - (de - e_cos * sin_de + e_sin * (1.0 - cos_de) - dm) / (1.0 - e_cos * cos_de + e_sin * sin_de)
+    sin_de, cos_de = np.sin(de), np.cos(de)
+    r = a * (1.0 - e_cos * cos_de + e_sin * sin_de)
+    f = 1.0 - a / r0n * (1.0 - cos_de)
+    g = dt - (de - sin_de) / n
+    f_dot = -np.sqrt(mu * a) * sin_de / (r * r0n)
+    g_dot = 1.0 - a / r * (1.0 - cos_de)
+    return f[..., None] * r0 + g[..., None] * v0, f_dot[..., None] * r0 + g_dot[..., None] * v0
+
+
 # --- forces ---------------------------------------------------------------------------------------
 def gravity_acceleration(r_m, include_j2: bool = True) -> np.ndarray:
     """Two-body plus J2 acceleration in ECI, m/s^2, of positions (..., 3) (Vallado Eq. 8-30)."""
@@ -410,11 +440,11 @@ class IntegratorSettings:
     polynomial; 1 keeps the step ends only).
     """
 
-    nodes: int = 8
-    steps_per_revolution: float = 4.0
+    nodes: int = 12
+    steps_per_revolution: float = 2.0
     drag_step_fraction: float = 0.5
     scale_height_step_fraction: float = 2.0
-    iteration_rtol: float = 1e-12
+    iteration_rtol: float = 1e-10
     max_iterations: int = 30
     density_stencil_m: float = 1000.0
     density_refresh_m: float = 1000.0
@@ -631,15 +661,6 @@ def _collocation(s: int) -> _Collocation:
     return tables
 
 
-def _extrapolation_matrix(col: _Collocation, ratio: np.ndarray) -> np.ndarray:
-    """Lagrange matrices (m, s, s) taking F at the last step's nodes to the next step's
-    nodes 1 + c ratio (in units of the last step)."""
-    c = col.c
-    targets = 1.0 + ratio[:, None] * c[None, :]
-    diff = targets[:, :, None] - c[None, None, :]  # (m, s, s); never 0 since targets > 1
-    return np.prod(diff, axis=2)[:, :, None] / (diff * col.weights[None, None, :])
-
-
 # --- density along the track ---------------------------------------------------------------------
 class TrackDensity:
     """Density along the tracks of a batch of cases, with an altitude stencil.
@@ -776,9 +797,12 @@ def propagate_deorbit_batch(cases: Sequence[DeorbitCase], settings: IntegratorSe
     for k, case in enumerate(cases):
         groups.setdefault((case.atmosphere, case.include_j2, case.corotating_atmosphere), []).append(k)
     results: list[DeorbitResult | None] = [None] * len(cases)
-    for (model, j2, corot), idx in groups.items():
-        for k, res in zip(idx, _propagate_group([cases[k] for k in idx], settings, model, j2, corot, record_series)):
-            results[k] = res
+    # Fixed-point iterates of a step that is too long can overflow before the step is
+    # rejected (finiteness and divergence are checked explicitly): no warnings for those.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for (model, j2, corot), idx in groups.items():
+            for k, res in zip(idx, _propagate_group([cases[k] for k in idx], settings, model, j2, corot, record_series)):
+                results[k] = res
     return results  # type: ignore[return-value]
 
 
@@ -801,11 +825,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
     reentry = np.full(n, np.nan)
     fail_reason = [""] * n
     n_steps = np.zeros(n, int)
-    h_prev = np.zeros(n)
     h_cap = np.full(n, np.inf)
-    have_guess = np.zeros(n, bool)
-    f_prev = np.zeros((n, s, 3))
-    drag_prev = np.zeros((n, s, 3))
     # step-control data from the end of the last step (or the start)
     stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None]) if np.any(bc > 0.0) else density.vacuum(r[:, None, :])
     rho_last = np.exp(stencil0[3][:, 0, 1])
@@ -868,22 +888,12 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             active[bad] = False
             continue
 
-        # initial guess of the node accelerations and of their drag part
-        guess = have_guess[act]
-        big_f = np.empty((m, s, 3))
-        drag_guess = np.empty((m, s, 3))
-        if np.any(guess):
-            g = np.flatnonzero(guess)
-            extrapolate = _extrapolation_matrix(col, h[g] / h_prev[act[g]])
-            big_f[g] = extrapolate @ f_prev[act[g]]
-            drag_guess[g] = extrapolate @ drag_prev[act[g]]
-        if not np.all(guess):
-            g = np.flatnonzero(~guess)
-            d0 = _drag_force(r0[g], v0[g], rho_last[act[g]], bc[act[g]], corotating)
-            drag_guess[g] = d0[:, None, :]
-            big_f[g] = (gravity_acceleration(r0[g], include_j2) + d0)[:, None, :]
-
+        # initial guess: the two-body arcs through the nodes, with the drag of the last density
         t_nodes = t0[:, None] + h[:, None] * col.c[None, :]
+        kepler_r, kepler_v = kepler_arcs(r0, v0, h[:, None] * col.c[None, :])
+        drag_guess = _drag_force(kepler_r, kepler_v, rho_last[act][:, None], bc[act][:, None], corotating)
+        big_f = gravity_acceleration(kepler_r, include_j2) + drag_guess
+
         base = r0[:, None, :] + (h[:, None] * col.c[None, :])[..., None] * v0[:, None, :]
         h2 = (h * h)[:, None, None]
         bc_nodes = bc[act][:, None]
@@ -907,21 +917,26 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         for _ in range(settings.max_iterations):
             change = newton_update(gravity_acceleration(positions, include_j2) + drag_guess - big_f)
             radii = np.linalg.norm(positions, axis=-1)
-            ok &= np.all(np.isfinite(radii) & (radii > 0.5 * rn[:, None]) & (radii < 2.0 * rn[:, None]), axis=1)
-            if np.all(~ok | (change <= PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m)):
+            ok &= (np.isfinite(radii) & (radii > 0.5 * rn[:, None]) & (radii < 2.0 * rn[:, None])).all(axis=1)
+            if (~ok | (change <= PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m)).all():
                 break
-        if not np.all(ok):  # diverged: keep the arrays finite; these steps are redone shorter
+        if not ok.all():  # diverged: keep the arrays finite; these steps are redone shorter
             positions[~ok], velocities[~ok], big_f[~ok] = base[~ok], v0[~ok][:, None, :], 0.0
         drag_on = bc[act] > 0.0
         stencil = density.evaluate(act, positions, t_nodes) if drag_on.any() else density.vacuum(positions)
         rho = density.interpolate(stencil, positions)[0]
-        newton = _newton_inverse(col, h, positions, velocities, rho, _drag_force(positions, velocities, rho, bc_nodes, corotating),
-                                 stencil[1], density.scale_height(stencil), bc_nodes, corotating)
+        drag = _drag_force(positions, velocities, rho, bc_nodes, corotating)
+        scale = density.scale_height(stencil)
+        # the drag's share of the Newton matrix: redo it with the real drag where it matters
+        drag_size = np.max(np.linalg.norm(drag, axis=-1) / scale, axis=1) * h * h + 2.0 * np.max(
+            np.linalg.norm(drag, axis=-1), axis=1) * h / np.sqrt(speed2)
+        if (drag_size > NEWTON_DRAG_SHARE).any():
+            newton = _newton_inverse(col, h, positions, velocities, rho, drag, stencil[1], scale, bc_nodes, corotating)
         converged = np.zeros(m, bool)
         for _ in range(settings.max_iterations):
             rho, alt, horizontal, vertical = density.interpolate(stencil, positions)
-            stale = ok & drag_on & np.any((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m), axis=1)
-            if np.any(stale):
+            stale = ok & drag_on & ((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m)).any(axis=1)
+            if stale.any():
                 g = np.flatnonzero(stale)
                 fresh = density.evaluate(act[g], positions[g], t_nodes[g])
                 for part, new in zip(stencil, fresh):
@@ -931,14 +946,13 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             change = newton_update(gravity_acceleration(positions, include_j2) + drag - big_f)
             ok &= np.isfinite(change) & (change < DIVERGENCE_FRACTION * rn)
             converged = ok & (change <= settings.iteration_rtol * rn)
-            if np.all(converged | ~ok):
+            if (converged | ~ok).all():
                 break
         accepted = converged
         rejected = ~accepted
         if np.any(rejected):
             g = act[rejected]
             h_cap[g] = 0.5 * h[rejected]
-            have_guess[g] = False
         if not np.any(accepted):
             continue
         g = np.flatnonzero(accepted)
@@ -968,11 +982,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         kk = k_idx[keep]
         r[kk], v[kk], t[kk] = r1[keep], v1[keep], t1[keep]
         n_steps[kk] += 1
-        h_prev[kk] = hg[keep]
         h_cap[kk] = np.minimum(2.0 * h_cap[kk], np.inf)
-        f_prev[kk] = fa[keep]
-        drag_prev[kk] = drag[g[keep]]
-        have_guess[kk] = True
         # step control from the last node (closest to the end of the step)
         last = tuple(x[g[keep], -1:] for x in stencil)
         rho_last[kk] = np.exp(last[3][:, 0, 1])
