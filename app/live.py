@@ -1,6 +1,8 @@
 """Live dashboard sessions: one per browser tab, each tied to its own 3D viewer.
 
-Routes (prefix ``/live``):
+Results are memoised by their inputs (:class:`ResultCache`, shared by the sessions: they
+are immutable results of pure functions), so a change recomputes only the parts whose
+inputs it touched. Routes (prefix ``/live``):
 
 ``POST /live/sessions``
     A new session: ``{session_id, viewer_port, viewer_path}``. The page opens the viewer
@@ -8,14 +10,15 @@ Routes (prefix ``/live``):
 ``POST /live/sessions/{id}/update``
     The fast path of a control change: ``{seq, scenario, view}`` in, the cheap results out
     (sizing, the linear-LQR attitude response, the Cd profile of Fig. 8), and the session's
-    3D view redrawn. Parts whose inputs did not change are reused from the session's last
-    answer, so an LQR weight recomputes only the linear response.
+    3D view redrawn. An LQR weight recomputes only the linear response.
 ``POST /live/sessions/{id}/refine``
     The slow parts for the same state: the closed-loop attitude run (Figs. 9-11, AC
     playback), the de-orbit with its solar-activity spread (Fig. 12), the lifetime, and the
     torque-authority curve (Fig. 14).
 ``POST /live/sessions/{id}/frame``
     Playback: redraw the 3D view at playback time ``t_s`` (no computation).
+``GET /live/sessions/{id}``
+    The session's viewers (count, and the caption each one shows).
 
 Stale results: every request carries the page's sequence number ``seq`` (one per state
 change; a refine carries the seq of the scenario change it belongs to). A session remembers
@@ -149,7 +152,6 @@ class LiveSession:
     view: ViewState = field(default_factory=ViewState)
     attitude: AttitudePlayback | None = None
     deorbit: DeorbitPlayback | None = None
-    memo: dict[str, tuple[str, dict]] = field(default_factory=dict)
     last_used: float = field(default_factory=time.monotonic)
 
     def admit(self, seq: int) -> bool:
@@ -170,16 +172,46 @@ class LiveSession:
         with self.lock:
             return seq >= self.scenario_seq
 
-    def cached(self, part: str, key: str, compute) -> tuple[dict, bool]:
-        """The part's result for inputs ``key``: the remembered one, or ``compute()``. (result, reused)."""
-        with self.lock:
-            hit = self.memo.get(part)
-        if hit is not None and hit[0] == key:
-            return hit[1], True
-        result = compute()
-        with self.lock:
-            self.memo[part] = (key, result)
-        return result, False
+
+
+class ResultCache:
+    """Bounded, thread-safe memo of the parts' results by their inputs, shared by the sessions.
+
+    Results are immutable JSON dicts of pure core functions, so every tab that shows the
+    same inputs (the baseline, typically) reuses one computation. A key being computed by
+    one request is waited for, not computed twice.
+    """
+
+    def __init__(self, max_entries: int = 128) -> None:
+        self._max = max_entries
+        self._lock = threading.Lock()
+        self._results: OrderedDict[tuple[str, str], dict] = OrderedDict()
+        self._running: dict[tuple[str, str], threading.Event] = {}
+
+    def get(self, part: str, key: str, compute) -> tuple[dict, bool]:
+        """(result, reused) of ``part`` for inputs ``key``; ``compute()`` if not known yet."""
+        item = (part, key)
+        while True:
+            with self._lock:
+                if item in self._results:
+                    self._results.move_to_end(item)
+                    return self._results[item], True
+                running = self._running.get(item)
+                if running is None:
+                    running = self._running[item] = threading.Event()
+                    break
+            running.wait()  # another request computes it; if it failed, try ourselves
+        try:
+            result = compute()
+            with self._lock:
+                self._results[item] = result
+                while len(self._results) > self._max:
+                    self._results.popitem(last=False)
+            return result, False
+        finally:
+            with self._lock:
+                self._running.pop(item, None)
+            running.set()
 
 
 class LiveSessions:
@@ -187,6 +219,7 @@ class LiveSessions:
 
     def __init__(self, hub=None, max_sessions: int = MAX_SESSIONS) -> None:
         self.hub = hub
+        self.results = ResultCache()
         self._max = max_sessions
         self._lock = threading.Lock()
         self._sessions: OrderedDict[str, LiveSession] = OrderedDict()
@@ -231,6 +264,18 @@ def _ms(start: float) -> float:
 
 def _playback(session: LiveSession) -> dict:
     return {"duration_s": playback_duration_s(session.view.mode, session.view.view, session.attitude, session.deorbit)}
+
+
+@router.get("/sessions/{session_id}")
+def session_status(session_id: str, request: Request) -> dict:
+    """What the session's viewers show: how many are connected and each one's caption."""
+    live = _sessions(request)
+    session = live.get(session_id)
+    scenes = live.hub.scenes(session_id) if live.hub is not None else []
+    captions = [scene.last_frame.caption for scene in scenes if scene.last_frame is not None]
+    with session.lock:
+        return {"session_id": session_id, "latest_seq": session.latest_seq, "viewers": len(scenes), "viewer_captions": captions,
+                "mode": session.view.mode, "view": session.view.view}
 
 
 @router.post("/sessions")
@@ -287,7 +332,7 @@ def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     ):
         t0 = time.perf_counter()
         try:
-            out[part], reused = session.cached(part, _inputs_key(scenario, *inputs), compute)
+            out[part], reused = live.results.get(part, _inputs_key(scenario, *inputs), compute)
         except (IdsiceError, ImportError) as exc:
             errors[part] = _failure(part, exc)
             reused = False
@@ -335,7 +380,7 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
         try:
             key = _inputs_key(scenario, *REFINE_INPUTS[part])
             compute = (lambda: authority_curve(scenario)) if part == "authority" else (lambda p=part: ev.evaluate(scenario, [p])[p])
-            out[part], _ = session.cached(part, key, compute)
+            out[part], _ = live.results.get(part, key, compute)
         except (IdsiceError, ImportError) as exc:  # one part failing must not hide the others
             errors[part] = _failure(part, exc)
         timings[part] = _ms(t0)

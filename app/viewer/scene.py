@@ -44,9 +44,10 @@ _TUBE_COLOR = (220, 220, 230)
 _MOTOR_COLOR = (60, 60, 70)
 _FLOW_COLOR = (70, 140, 255)
 
-#: (position, look_at) of the camera for the two views, in viser's world frame.
+#: (position, look_at) of the initial camera, in viser's world frame. It frames both the
+#: spacecraft (8 m sails) and the Earth view (radius 6.4 units), so the view never moves the
+#: camera (setting a client's camera while it connects left its canvas blank in viser 1.1.1).
 SPACECRAFT_CAMERA = ((11.0, -9.0, 5.5), (0.0, 0.0, 0.0))
-ORBIT_CAMERA = ((4.0, -19.0, 11.0), (0.0, 0.0, 0.0))
 
 #: Drawn radius of the frame tube, m: the real tube (a few cm) is kept, but not thinner than this.
 MIN_TUBE_DRAW_RADIUS_M = 0.03
@@ -101,14 +102,10 @@ class SatelliteScene:
     scene: a viser ``SceneApi`` (``client.scene`` for per-tab state). config: the initial
     geometry; :meth:`show` rebuilds the sails and motors if the number of sails changes.
     atomic: the context manager that groups one frame's messages (``client.atomic``).
-    camera: the client's camera, moved to frame the spacecraft or the Earth when the view changes.
     """
 
-    def __init__(self, scene: viser.SceneApi, config: Configuration, *, atomic: Callable[[], ContextManager] | None = None,
-                 camera=None) -> None:
+    def __init__(self, scene: viser.SceneApi, config: Configuration, *, atomic: Callable[[], ContextManager] | None = None) -> None:
         self._scene = scene
-        self._camera = camera
-        self._view: str | None = None
         self._atomic = atomic or nullcontext
         self._n_sails = -1
         self.sails: list = []
@@ -218,11 +215,6 @@ class SatelliteScene:
                 self.motor_labels[k].visible = unfold > 0.999
             if frame.track is not None:
                 self._show_track(frame.track)
-        if self._camera is not None and frame.view != self._view:
-            position, look_at = ORBIT_CAMERA if frame.view == "orbit" else SPACECRAFT_CAMERA
-            self._camera.look_at = look_at
-            self._camera.position = position
-        self._view = frame.view
 
     def _show_track(self, track: OrbitTrack) -> None:
         points = np.asarray(track.points_m, float) / EARTH_VIEW_UNIT_M

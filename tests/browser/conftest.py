@@ -79,7 +79,7 @@ def server_url():
         output = log.read()
         log.close()
         shutil.rmtree(store, ignore_errors=True)
-        if "Traceback" in output:
+        if "Traceback" in output or os.environ.get("IDSICE_SHOW_SERVER_LOG"):
             print("server log:\n" + output)
 
 
@@ -154,26 +154,46 @@ class Dashboard:
     def wait_refined(self, timeout_ms: float = 120_000) -> None:
         self.page.wait_for_function("() => document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=timeout_ms)
 
-    def wait_viewer(self, timeout_ms: float = 60_000) -> None:
-        self.page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=timeout_ms)
+    def viewer_status(self) -> dict:
+        return self.page.evaluate("fetch('/live/sessions/' + document.body.dataset.session).then((r) => r.json())")
+
+    def wait_viewer(self, timeout_s: float = 60.0) -> dict:
+        """Wait until the tab's viser client is connected and the server has drawn its scene."""
+        self.page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=timeout_s * 1000)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            status = self.viewer_status()
+            if status["viewers"] >= 1 and status["viewer_captions"]:
+                return status
+            time.sleep(0.2)
+        raise AssertionError(f"no viewer joined the session: {status}")
 
     def viewer_pixels(self) -> np.ndarray:
         from PIL import Image
 
         return np.asarray(Image.open(io.BytesIO(self.page.locator("#viewer").screenshot())).convert("RGB"), dtype=np.int16)
 
-    def stable_viewer_pixels(self, timeout_s: float = 40.0) -> np.ndarray:
-        """The viewer's pixels once the 3D scene has been drawn and two shots agree."""
+    def stable_viewer_pixels(self, timeout_s: float = 60.0) -> np.ndarray:
+        """The viewer's pixels once the sails are on screen and two shots agree."""
         deadline = time.monotonic() + timeout_s
         previous = None
         while time.monotonic() < deadline:
             shot = self.viewer_pixels()
-            drawn = changed_fraction(shot, np.full_like(shot, shot[5, -5])) > 0.02
-            if previous is not None and drawn and changed_fraction(shot, previous) < 0.002:
+            if previous is not None and sail_fraction(shot) > 0.003 and changed_fraction(shot, previous) < 0.002:
                 return shot
             previous = shot
-            time.sleep(0.5)
-        raise AssertionError("the 3D view did not settle")
+            time.sleep(0.3)
+        if os.environ.get("IDSICE_DEBUG_SHOTS"):
+            from PIL import Image
+
+            Image.fromarray(previous.astype(np.uint8)).save(os.environ["IDSICE_DEBUG_SHOTS"])
+        raise AssertionError(f"the 3D view did not settle (sail pixels {sail_fraction(previous):.4f}; server: {self.viewer_status()})")
+
+
+def sail_fraction(rgb: np.ndarray) -> float:
+    """Share of pixels in the sails' gold (app.viewer.scene: RGB 235, 196, 80, shaded)."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return float(np.mean((r > 110) & (r - b > 70) & (g > 0.65 * r) & (g < 0.95 * r)))
 
 
 def changed_fraction(a: np.ndarray, b: np.ndarray, threshold: int = 24) -> float:
