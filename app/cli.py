@@ -139,7 +139,9 @@ def _duration(seconds: float | None) -> str:
         return f"{seconds:.1f} s"
     if seconds < 2 * 86400:
         return f"{seconds / 3600:.2f} h"
-    return f"{seconds / 86400:.1f} d"
+    if seconds < 2 * 365.25 * 86400:
+        return f"{seconds / 86400:.1f} days"
+    return f"{seconds / (365.25 * 86400):.1f} years"
 
 
 def format_summary(scenario, results: dict) -> str:
@@ -182,7 +184,7 @@ def format_summary(scenario, results: dict) -> str:
     if "lifetime" in results:
         life = results["lifetime"]
         lines.append("lifetime")
-        row("lifetime", "none found" if life["days"] is None else f"{life['days']:.4g} days ({life['method']})")
+        row("lifetime", life["message"] if life["days"] is None else f"{_duration(life['days'] * 86400.0)} ({life['method']})")
         c = life["compliance"]
         row("25-year rule", "met" if c["rule_25y"] else "NOT met")
         row("5-year rule", "met" if c["rule_5y"] else "NOT met")
