@@ -829,6 +829,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
     # step-control data from the end of the last step (or the start)
     stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None]) if np.any(bc > 0.0) else density.vacuum(r[:, None, :])
     rho_last = np.exp(stencil0[3][:, 0, 1])
+    alt_last = stencil0[2][:, 0]  # where rho_last was evaluated
     scale_height = density.scale_height(stencil0)[:, 0]
     up_last = stencil0[1][:, 0]
 
@@ -888,10 +889,13 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             active[bad] = False
             continue
 
-        # initial guess: the two-body arcs through the nodes, with the drag of the last density
+        # initial guess: the two-body arcs through the nodes, with the last density carried to
+        # their altitudes by the last scale height
         t_nodes = t0[:, None] + h[:, None] * col.c[None, :]
         kepler_r, kepler_v = kepler_arcs(r0, v0, h[:, None] * col.c[None, :])
-        drag_guess = _drag_force(kepler_r, kepler_v, rho_last[act][:, None], bc[act][:, None], corotating)
+        kepler_alt = geodetic_from_cylindrical(np.hypot(kepler_r[..., 0], kepler_r[..., 1]), kepler_r[..., 2])[1]
+        rho_guess = rho_last[act][:, None] * np.exp(np.clip((alt_last[act][:, None] - kepler_alt) / scale_height[act][:, None], -30.0, 30.0))
+        drag_guess = _drag_force(kepler_r, kepler_v, rho_guess, bc[act][:, None], corotating)
         big_f = gravity_acceleration(kepler_r, include_j2) + drag_guess
 
         base = r0[:, None, :] + (h[:, None] * col.c[None, :])[..., None] * v0[:, None, :]
@@ -899,7 +903,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         bc_nodes = bc[act][:, None]
         positions = base + h2 * (col.abar @ big_f)
         velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
-        newton = _newton_inverse(col, h, positions, velocities, np.broadcast_to(rho_last[act][:, None], (m, s)), drag_guess,
+        newton = _newton_inverse(col, h, positions, velocities, rho_guess, drag_guess,
                                  positions / np.linalg.norm(positions, axis=-1, keepdims=True),
                                  np.broadcast_to(scale_height[act][:, None], (m, s)), bc_nodes, corotating)
 
@@ -986,6 +990,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         # step control from the last node (closest to the end of the step)
         last = tuple(x[g[keep], -1:] for x in stencil)
         rho_last[kk] = np.exp(last[3][:, 0, 1])
+        alt_last[kk] = last[2][:, 0]
         scale_height[kk] = density.scale_height(last)[:, 0]
         up_last[kk] = _geodetic_up(end_lat1[keep], np.arctan2(r1[keep, 1], r1[keep, 0]))
         record_inside(kk, r0[g[keep]], v0[g[keep]], t0[g[keep]], hg[keep], fa[keep], np.ones(keep.size))
