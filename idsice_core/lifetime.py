@@ -424,9 +424,11 @@ def _finish(ts, ys, lifetime_s, horizon_s, method, cowell, handover_s) -> Lifeti
         a = np.concatenate([a, cowell.series.semi_major_axis_m[1:]])
         e = np.concatenate([e, cowell.series.eccentricity[1:]])
     series = LifetimeSeries(t, a, e, a * (1.0 - e) - R_EARTH, a * (1.0 + e) - R_EARTH)
+    handover_s = None if handover_s is None else float(handover_s)
     if lifetime_s is None:
         return LifetimeResult(None, False, method, compliance_for(None, horizon_s), not_reentered_message(horizon_s),
                               handover_s, series)
+    lifetime_s = float(lifetime_s)
     days = lifetime_s / SECONDS_PER_DAY
     text = f"{days / 365.25:.3g} years" if days > 2 * 365.25 else (f"{days:.4g} days" if days > 2 else f"{lifetime_s / 3600:.3g} h")
     return LifetimeResult(days, True, method, compliance_for(lifetime_s, horizon_s), f"re-entered after {text}", handover_s, series)

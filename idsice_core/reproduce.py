@@ -34,6 +34,7 @@ SECTIONS = [
     "idsice_core.authority:reproduction_rows",
     "idsice_core.frame:reproduction_rows",
     "idsice_core.attitude:reproduction_rows",
+    "idsice_core.orbit:reproduction_rows",
 ]
 
 

@@ -273,3 +273,16 @@ def test_numerical_failure_is_a_clear_error():
     # a minimum step longer than any step forces the failure path
     with pytest.raises(NumericalError, match="step size"):
         orbit.propagate_deorbit(orbit.paper_table3_case(), replace(orbit.DEFAULT_SETTINGS, min_step_s=10.0, drag_step_fraction=1e-6))
+
+
+def test_reproduction_rows_are_the_propagated_values():
+    rows = {row.key: row for row in orbit.reproduction_rows()}
+    assert set(rows) == {"deorbit_reentry_h", "deorbit_reentry_h_f107_70", "deorbit_reentry_h_f107_250",
+                         "lifetime_1u_no_sail_days"}
+    table3 = orbit.propagate_deorbit(orbit.paper_table3_case())
+    assert rows["deorbit_reentry_h"].ours == pytest.approx(table3.reentry_s / 3600.0, rel=1e-7)
+    assert rows["deorbit_reentry_h"].paper == "< 3 h" and rows["deorbit_reentry_h"].unit == "h"
+    assert rows["deorbit_reentry_h_f107_250"].ours < rows["deorbit_reentry_h"].ours < rows["deorbit_reentry_h_f107_70"].ours
+    one_u = rows["lifetime_1u_no_sail_days"]
+    assert "0.01 m^2" in one_u.quantity and one_u.unit == "d" and isinstance(one_u.ours, float)
+    assert one_u.ours > 100 * rows["deorbit_reentry_h"].ours / 24.0
