@@ -144,39 +144,48 @@ def plate_drag_coefficient(angle_from_normal_rad, s, tw_over_t, surface: Surface
     return -fx
 
 
-def plate_coefficients(x, s, tw_over_t, surface: SurfaceModel):
-    """Coefficients of the plate force ``f = -h n + k r1_t`` and their x-derivatives.
+def plate_law(u, s, tw_over_t, surface: SurfaceModel):
+    """The flat-plate force as a function of u = r1 . n, and its u-derivatives.
 
-    ``x = -s (r1 . n)`` is the incidence of the +n face times s. Returns
-    ``(h, k, dh/dx, dk/dx)``, from Eq. (11). For two faces h = Cn(x) - Cn(-x) (odd in x)
-    and k = (sigma_t/s)(G(x) + G(-x)) (even); with one face only the windward face counts.
-    exp and erf are evaluated once and shared (this is the loads' hot path).
+    For a plate of unit normal n in a flow of unit direction r1, the force per unit area
+    divided by q is ``f = -g(u) n + k(u) r1`` (Eq. 11 with r1_t = r1 - u n, so
+    g = h + k u). Returns ``(g, k, dg/du, dk/du)``, vectorised over ``u``.
+
+    For two faces this is Eq. (11) summed over n_out = +n and -n and rearranged with
+    x = -s u so that exp and erf are evaluated once (the loads' hot path):
+    g = 2(st - c) u e/(s sqrt(pi)) - 2 d u/s + erf(x) (c/s^2 + 2 (c - st) u^2),
+    k = 2 st e/(s sqrt(pi)) + 2 st x erf(x)/s, with c = 2 - sn, d = (sn/2) sqrt(pi Tw/T)
+    and e = exp(-x^2); ``tests/core/test_aero.py`` checks it against the face sums.
     """
+    u = np.asarray(u, float)
     sn, st = surface.sigma_n, surface.sigma_t
-    x = np.asarray(x, float)
-    inv_s2 = 1.0 / (s * s)
+    if surface.faces == "one":
+        # Windward face only: n_out = sign(x) n with incidence |x|, x = -s u, so the
+        # normal part is h = sign(x) Cn(|x|) and the shear part k = (st/s) G(|x|).
+        x = -s * u
+        sign = np.where(x >= 0.0, 1.0, -1.0)
+        xa = np.abs(x)
+        h = sign * normal_coefficient(xa, s, tw_over_t, sn)
+        k = st / s * shear_function(xa)
+        dh_dx = normal_coefficient_derivative(xa, s, tw_over_t, sn)
+        dk_dx = st / s * (1.0 + erf(xa)) * sign  # G' = 1 + erf
+        return h + k * u, k, -s * (dh_dx + dk_dx * u) + k, -s * dk_dx
     c = 2.0 - sn
     d = 0.5 * sn * math.sqrt(math.pi * tw_over_t)
-    if surface.faces == "two":
-        # Cn(x) - Cn(-x) = [2(2-sn) x e/sqrt(pi) + 2(2-sn)(1/2 + x^2) erf x + 2 d x] / s^2
-        # G(x) + G(-x) = 2 e/sqrt(pi) + 2 x erf x; its derivative is 2 erf x.
-        xx = x * x
-        e = np.exp(-xx)
-        ef = erf(x)
-        xef = x * ef
-        h = ((2.0 * c / SQRT_PI) * x * e + c * (1.0 + 2.0 * xx) * ef + 2.0 * d * x) * inv_s2
-        k = (2.0 * st / s) * (e / SQRT_PI + xef)
-        dh = ((4.0 * c / SQRT_PI) * e + 4.0 * c * xef + 2.0 * d) * inv_s2
-        dk = (2.0 * st / s) * ef
-        return h, k, dh, dk
-    # One face: n_out = sign(x) n, incidence |x|; h = sign Cn(|x|), k = (st/s) G(|x|).
-    sign = np.where(x >= 0.0, 1.0, -1.0)
-    xa = np.abs(x)
-    h = sign * normal_coefficient(xa, s, tw_over_t, sn)
-    k = st / s * shear_function(xa)
-    dh = normal_coefficient_derivative(xa, s, tw_over_t, sn)
-    dk = st / s * (1.0 + erf(xa)) * sign
-    return h, k, dh, dk
+    k1 = 2.0 * (st - c) / (s * SQRT_PI)
+    c1, c2 = c / (s * s), 2.0 * (c - st)
+    uu = u * u
+    e = np.exp((-s * s) * uu)
+    ef = erf((-s) * u)  # erf(x)
+    uef = u * ef
+    g = (k1 * u) * e - (2.0 * d / s) * u + (c1 + c2 * uu) * ef
+    k = (2.0 * st / (s * SQRT_PI)) * e - (2.0 * st) * uef
+    # d/du: e' = -2 s^2 u e and erf(x)' = -(2 s / sqrt(pi)) e
+    e0 = k1 - 2.0 * s * c1 / SQRT_PI
+    e1 = -2.0 * k1 * s * s - 2.0 * s * c2 / SQRT_PI
+    dg = (e0 + e1 * uu) * e + (2.0 * c2) * uef - 2.0 * d / s
+    dk = (-2.0 * st) * ef
+    return g, k, dg, dk
 
 
 def plate_force_in_plane(angle_rad, flow, s, tw_over_t, surface: SurfaceModel):
@@ -184,25 +193,16 @@ def plate_force_in_plane(angle_rad, flow, s, tw_over_t, surface: SurfaceModel):
 
     The normal is n = [cos a, sin a, 0] (a sail section of Eq. 14), ``angle_rad`` any shape,
     ``flow`` the unit flow direction r1 (3,). Returns ``(fx, fy, fz, dfx, dfy, dfz)``, each
-    of the shape of ``angle_rad``. The force ``-h n + k r1_t`` with r1_t = r1 - (r1.n) n is
-    written as ``-g n + k r1`` with g = h + k (r1.n).
+    of the shape of ``angle_rad``, from :func:`plate_law`: f = -g n + k r1.
     """
     rx, ry, rz = float(flow[0]), float(flow[1]), float(flow[2])
     cos, sin = np.cos(angle_rad), np.sin(angle_rad)
-    r1n = rx * cos + ry * sin
-    r1dn = ry * cos - rx * sin  # r1 . dn/da
-    h, k, dh, dk = plate_coefficients(-s * r1n, s, tw_over_t, surface)
-    g = h + k * r1n
-    fx = k * rx - g * cos
-    fy = k * ry - g * sin
-    fz = k * rz
-    # chain rule through x = -s r1.n: d/da of h and k, then of g = h + k r1.n
-    dk_da = (-s) * dk * r1dn
-    dg = (-s) * dh * r1dn + dk_da * r1n + k * r1dn
-    dfx = dk_da * rx - dg * cos + g * sin
-    dfy = dk_da * ry - dg * sin - g * cos
-    dfz = dk_da * rz
-    return fx, fy, fz, dfx, dfy, dfz
+    u = rx * cos + ry * sin
+    du = ry * cos - rx * sin  # r1 . dn/da
+    g, k, dg, dk = plate_law(u, s, tw_over_t, surface)
+    dg, dk = dg * du, dk * du
+    return (k * rx - g * cos, k * ry - g * sin, k * rz,
+            dk * rx - dg * cos + g * sin, dk * ry - dg * sin - g * cos, dk * rz)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .aero import FlowCondition, SurfaceModel, plate_force_in_plane
+from .aero import FlowCondition, SurfaceModel, plate_law
 from .constants import MU_EARTH
 from .errors import ConfigurationError, IdsiceError, check_finite, check_positive
 from .geometry import Configuration
@@ -70,20 +70,25 @@ def _quadrature(n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @lru_cache(maxsize=256)
-def _assembly(config: Configuration, n_nodes: int) -> np.ndarray:
-    """Linear map from the per-node plate forces to the loads and their Jacobians.
+def _assembly(config: Configuration, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear maps from per-node plate-law terms to the loads and their Jacobians.
 
-    Input: the forces per unit area / q and their angle derivatives, (6, n, k) flattened.
-    Output, divided by q w: [F (3), M (3), dF/d(delta) (3 x 2n), dM/d(delta) (3 x 2n)].
-    It applies dF = f w dz, dM = r x dF with r = [0, y_i, z] (Eqs. 16-19) and the chain
-    rule through the twist, so the hot path is one matrix product.
+    Output rows, divided by q w: [F (3), M (3), dF/d(delta) (3 x 2n), dM/d(delta) (3 x 2n)].
+    They apply dF = f w dz, dM = r x dF with r = [0, y_i, z] (Eqs. 16-19) and the chain
+    rule through the Eq. (14) twist, so the hot path is two matrix products.
+
+    With f = -g n + k r1 (:func:`idsice_core.aero.plate_law`), n = [cos, sin, 0] and
+    primes for d/d(angle): fx = rx k - g cos, fy = ry k - g sin, fz = rz k and
+    f'x = rx k' - g' cos + g sin, f'y = ry k' - g' sin - g cos, f'z = rz k'. So the outputs
+    are ``fixed @ [g cos, g sin, g' cos, g' sin]`` plus ``r1 @ (flow @ [k, k'])``.
     """
     n, l = config.n_sails, config.sail_length_m
     nodes, weights, twist = _quadrature(n_nodes)
     k = n_nodes
     dz, z = weights * l, nodes * l
     y = config.sail_centres_y_m
-    op = np.zeros((6 + 12 * n, 6, n, k))
+    rows = 6 + 12 * n
+    op = np.zeros((rows, 6, n, k))  # from (fx, fy, fz, f'x, f'y, f'z) per node
     # r x (Fx, Fy, Fz) = (y Fz - z Fy, z Fx, -y Fx): coefficients on (fx, fy, fz) per node
     moment = np.zeros((3, 3, n, k))
     moment[0, 2], moment[0, 1] = y[:, None], -z[None, :]
@@ -99,9 +104,12 @@ def _assembly(config: Configuration, n_nodes: int) -> np.ndarray:
             for c in range(3):
                 op[6 + c * 2 * n + col, 3 + c, i] = share
                 op[6 + 6 * n + c * 2 * n + col, 3:, i] = moment[c][:, i] * share
-    op = op.reshape(6 + 12 * n, 6 * n * k)
-    op.setflags(write=False)
-    return op
+    op = op.reshape(rows, 6, n * k)
+    fixed = np.concatenate([-(op[:, 0] + op[:, 4]), op[:, 3] - op[:, 1], -op[:, 3], -op[:, 4]], axis=1)
+    flow = np.stack([np.concatenate([op[:, c], op[:, 3 + c]], axis=1) for c in range(3)]).reshape(3 * rows, 2 * n * k)
+    for arr in (fixed, flow):
+        arr.setflags(write=False)
+    return fixed, flow
 
 
 def twist_angle(delta1, delta2, z, length):
@@ -143,8 +151,21 @@ def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loa
         n_nodes = nodes_for_twist(float(np.abs(deltas[0::2] - deltas[1::2]).max()))
     _, _, twist = _quadrature(n_nodes)
     angle = deltas.reshape(n, 2) @ twist  # Eq. (14), (n, k)
-    f = np.stack(plate_force_in_plane(angle, r1, flow.speed_ratio, flow.wall_to_gas_temperature, surface))
-    out = _assembly(config, n_nodes) @ f.reshape(-1)
+    cos, sin = np.cos(angle), np.sin(angle)
+    rx, ry = float(r1[0]), float(r1[1])
+    u = rx * cos + ry * sin  # r1 . n
+    du = ry * cos - rx * sin  # r1 . dn/d(angle)
+    g, k, dg, dk = plate_law(u, flow.speed_ratio, flow.wall_to_gas_temperature, surface)
+    dg *= du
+    dk *= du
+    terms = np.empty((6,) + angle.shape)
+    np.multiply(g, cos, out=terms[0])
+    np.multiply(g, sin, out=terms[1])
+    np.multiply(dg, cos, out=terms[2])
+    np.multiply(dg, sin, out=terms[3])
+    terms[4], terms[5] = k, dk
+    fixed, flow_map = _assembly(config, n_nodes)
+    out = fixed @ terms[:4].reshape(-1) + r1 @ (flow_map @ terms[4:].reshape(-1)).reshape(3, -1)
     out *= flow.dynamic_pressure_Pa * config.sail_width_m
     jac = out[6:].reshape(6, 2 * n)
     return Loads(out[:3], out[3:6], jac[:3], jac[3:])

@@ -13,7 +13,9 @@ from idsice_core.aero import (
     cd_face_on,
     cd_face_on_high_speed_limit,
     face_pressures,
-    plate_coefficients,
+    plate_law,
+    normal_coefficient,
+    shear_function,
     plate_drag_coefficient,
     speed_ratio,
 )
@@ -68,29 +70,37 @@ def test_no_shear_without_tangential_accommodation():
 
 
 @settings(max_examples=100, deadline=None)
-@given(x=st.floats(-6.0, 6.0), s=st.floats(3.0, 12.0), tw=st.floats(0.1, 1.5), sn=st.floats(0.0, 1.0), faces=st.sampled_from(["two", "one"]))
-def test_plate_coefficient_derivatives_match_finite_differences(x, s, tw, sn, faces):
-    surface = SurfaceModel(sigma_n=sn, faces=faces)
-    if faces == "one" and abs(x) < 1e-4:
+@given(u=st.floats(-1.0, 1.0), s=st.floats(3.0, 12.0), tw=st.floats(0.1, 1.5), sn=st.floats(0.0, 1.0), stau=st.floats(0.0, 1.0), faces=st.sampled_from(["two", "one"]))
+def test_plate_law_derivatives_match_finite_differences(u, s, tw, sn, stau, faces):
+    surface = SurfaceModel(sigma_n=sn, sigma_t=stau, faces=faces)
+    if faces == "one" and abs(u) < 1e-5:
         return  # the one-face law has a kink at edge-on
-    h = 1e-6
-    hp, kp, _, _ = plate_coefficients(x + h, s, tw, surface)
-    hm, km, _, _ = plate_coefficients(x - h, s, tw, surface)
-    _, _, dh, dk = plate_coefficients(x, s, tw, surface)
-    assert dh == pytest.approx((hp - hm) / (2 * h), rel=1e-5, abs=1e-9)
-    assert dk == pytest.approx((kp - km) / (2 * h), rel=1e-5, abs=1e-9)
+    h = 1e-7
+    gp, kp, _, _ = plate_law(u + h, s, tw, surface)
+    gm, km, _, _ = plate_law(u - h, s, tw, surface)
+    _, _, dg, dk = plate_law(u, s, tw, surface)
+    assert dg == pytest.approx((gp - gm) / (2 * h), rel=1e-5, abs=1e-7)
+    assert dk == pytest.approx((kp - km) / (2 * h), rel=1e-5, abs=1e-7)
 
 
-def test_two_face_coefficients_are_sums_of_both_faces():
-    surface = SurfaceModel(sigma_n=0.8, sigma_t=0.9)
+@pytest.mark.parametrize("faces", ["two", "one"])
+def test_plate_law_is_eq11_summed_over_the_faces(faces):
+    # f = -g n + k r1 with g = h + k u: h the net normal coefficient, k the shear one.
+    surface = SurfaceModel(sigma_n=0.8, sigma_t=0.9, faces=faces)
     s, tw = 7.0, 0.3
-    x = np.linspace(-3, 3, 13)
-    h, k, _, _ = plate_coefficients(x, s, tw, surface)
-    pn_front, pt_front = face_pressures(x / s, s, tw, surface)
-    pn_back, pt_back = face_pressures(-x / s, s, tw, surface)
-    cos_alpha = np.sqrt(1 - (x / s) ** 2)
-    np.testing.assert_allclose(h, pn_front - pn_back, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(k * cos_alpha, pt_front + pt_back, rtol=1e-12)
+    u = np.linspace(-1, 1, 41)
+    x = -s * u  # incidence of the +n face times s
+    front_h, front_k = normal_coefficient(x, s, tw, 0.8), 0.9 / s * shear_function(x)
+    back_h, back_k = normal_coefficient(-x, s, tw, 0.8), 0.9 / s * shear_function(-x)
+    if faces == "two":
+        h, k = front_h - back_h, front_k + back_k
+    else:
+        h = np.where(x >= 0, front_h, -back_h)
+        k = np.where(x >= 0, front_k, back_k)
+    g_ref = h + k * u
+    g, k_got, _, _ = plate_law(u, s, tw, surface)
+    np.testing.assert_allclose(g, g_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(k_got, k, rtol=1e-12, atol=1e-15)
 
 
 def test_speed_ratio_closed_form():

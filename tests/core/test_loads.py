@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from idsice_core.aero import FlowCondition, SurfaceModel, cd_face_on, face_pressures, plate_coefficients
+from idsice_core.aero import FlowCondition, SurfaceModel, cd_face_on, face_pressures, plate_law
 from idsice_core.constants import MU_EARTH
 from idsice_core.errors import ConfigurationError, IdsiceError
 from idsice_core.frames import dcm_body_from_orbit, flow_direction_body, nadir_body
@@ -29,8 +29,10 @@ attitude = st.tuples(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6), st.floats(-math
 
 def test_face_on_drag_is_q_cd_area():
     loads = sail_loads(CONFIG, CONFIG.mode_deltas("DO"), np.array([-1.0, 0, 0]), FLOW, TWO)
-    h, _, _, _ = plate_coefficients(FLOW.speed_ratio, FLOW.speed_ratio, FLOW.wall_to_gas_temperature, TWO)
-    assert h == pytest.approx(cd_face_on(FLOW.speed_ratio, FLOW.wall_to_gas_temperature), rel=1e-15)
+    # n = x_b, r1 = -x_b, u = -1: f = -g n + k r1 = -(g + k) x_b, and g + k = Cn(s) - Cn(-s).
+    g, k, _, _ = plate_law(-1.0, FLOW.speed_ratio, FLOW.wall_to_gas_temperature, TWO)
+    h = g + k
+    assert h == pytest.approx(cd_face_on(FLOW.speed_ratio, FLOW.wall_to_gas_temperature), rel=1e-13)
     np.testing.assert_allclose(loads.force_N, [-FLOW.dynamic_pressure_Pa * h * 64.0, 0, 0], rtol=1e-12, atol=1e-20)
     np.testing.assert_allclose(loads.torque_Nm, 0.0, atol=1e-18)
 
