@@ -113,8 +113,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: Worker processes of ``idsice serve`` for POST /evaluate unless IDSICE_EVALUATE_WORKERS says otherwise.
-SERVE_EVALUATE_WORKERS = 3
+#: Worker processes of ``idsice serve`` for POST /evaluate unless IDSICE_EVALUATE_WORKERS says
+#: otherwise: one per core, at most three (the three long parts; sizing follows the first free).
+SERVE_EVALUATE_WORKERS = min(3, os.cpu_count() or 1)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

@@ -3,7 +3,7 @@
 ``IDSICE_STORE_DIR`` sets the scenario store's directory (default: a per-user data directory,
 e.g. ``~/.local/share/idsice/scenarios`` on Linux); ``IDSICE_HOST``, ``IDSICE_PORT`` and
 ``IDSICE_VIEWER_PORT`` set where ``idsice serve`` listens; ``IDSICE_EVALUATE_WORKERS`` the number of
-worker processes for ``POST /evaluate`` (``idsice serve`` defaults it to 3).
+worker processes for ``POST /evaluate`` (``idsice serve`` defaults it to one per core, at most 3).
 """
 
 from __future__ import annotations
