@@ -178,7 +178,7 @@ def plate_law(u, s, tw_over_t, surface: SurfaceModel):
     e = np.exp((-s * s) * uu)
     ef = erf((-s) * u)  # erf(x)
     uef = u * ef
-    g = (k1 * u) * e - (2.0 * d / s) * u + (c1 + c2 * uu) * ef
+    g = u * (k1 * e - 2.0 * d / s) + (c1 + c2 * uu) * ef
     k = (2.0 * st / (s * SQRT_PI)) * e - (2.0 * st) * uef
     # d/du: e' = -2 s^2 u e and erf(x)' = -(2 s / sqrt(pi)) e
     e0 = k1 - 2.0 * s * c1 / SQRT_PI

@@ -30,6 +30,7 @@ from .geometry import Configuration
 #: keeps the torque within ~1e-6 relative of a 64-node reference at s ~ 7.
 _NODE_LADDER = ((0.6, 8), (1.0, 12), (1.2, 16), (1.8, 24), (2.4, 32), (3.2, 40), (4.0, 48))
 MAX_NODES = 64
+_COS_SIN_SHIFT = np.array([0.0, np.pi / 2])[:, None, None]  # cos(a - pi/2) = sin(a)
 
 
 def nodes_for_twist(max_twist_rad: float) -> int:
@@ -151,19 +152,17 @@ def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loa
         n_nodes = nodes_for_twist(float(np.abs(deltas[0::2] - deltas[1::2]).max()))
     _, _, twist = _quadrature(n_nodes)
     angle = deltas.reshape(n, 2) @ twist  # Eq. (14), (n, k)
-    cos, sin = np.cos(angle), np.sin(angle)
+    cs = np.cos(angle - _COS_SIN_SHIFT)  # (2, n, k): cos and sin of the section angles
     rx, ry = float(r1[0]), float(r1[1])
-    u = rx * cos + ry * sin  # r1 . n
-    du = ry * cos - rx * sin  # r1 . dn/d(angle)
+    # u = r1 . n and du = r1 . dn/d(angle), with n = [cos, sin, 0]
+    u, du = (np.array([[rx, ry], [ry, -rx]]) @ cs.reshape(2, -1)).reshape(cs.shape)
     g, k, dg, dk = plate_law(u, flow.speed_ratio, flow.wall_to_gas_temperature, surface)
-    dg *= du
-    dk *= du
     terms = np.empty((6,) + angle.shape)
-    np.multiply(g, cos, out=terms[0])
-    np.multiply(g, sin, out=terms[1])
-    np.multiply(dg, cos, out=terms[2])
-    np.multiply(dg, sin, out=terms[3])
-    terms[4], terms[5] = k, dk
+    np.multiply(g, cs, out=terms[0:2])
+    dg *= du
+    np.multiply(dg, cs, out=terms[2:4])
+    terms[4] = k
+    np.multiply(dk, du, out=terms[5])
     fixed, flow_map = _assembly(config, n_nodes)
     out = fixed @ terms[:4].reshape(-1) + r1 @ (flow_map @ terms[4:].reshape(-1)).reshape(3, -1)
     out *= flow.dynamic_pressure_Pa * config.sail_width_m
