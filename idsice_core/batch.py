@@ -26,6 +26,7 @@ and each output under its name (None when failed, or when the result is null, e.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -318,14 +319,23 @@ def _propagate_isolating(runs: list, settings) -> list:
 FAST_HORIZON_S = 2.0 * 86400.0
 
 
+def _with_max_duration(run, limit_s: float):
+    """``run`` with its duration limit lowered to ``limit_s`` (if longer). A copy without
+    re-validation: every other field was checked when ``run`` was made, and a shorter
+    positive limit stays valid (``dataclasses.replace`` would check them all again, ~0.3 ms)."""
+    if run.max_duration_s <= limit_s:
+        return run
+    shorter = copy.copy(run)
+    object.__setattr__(shorter, "max_duration_s", float(limit_s))
+    return shorter
+
+
 def _propagate_two_tier(runs: list) -> list:
     """Every run with the batch settings up to FAST_HORIZON_S; the longer ones again, in one
     batch, with :data:`idsice_core.orbit.DEFAULT_SETTINGS` and their full duration."""
-    from dataclasses import replace
-
     from .orbit import DEFAULT_SETTINGS
 
-    first = [replace(r, max_duration_s=min(r.max_duration_s, FAST_HORIZON_S)) for r in runs]
+    first = [_with_max_duration(r, FAST_HORIZON_S) for r in runs]
     results = _propagate_isolating(first, batch_integrator_settings())
     longer = [k for k, (run, res) in enumerate(zip(runs, results))
               if res is not None and res.status == "max_duration" and run.max_duration_s > FAST_HORIZON_S]

@@ -1,0 +1,150 @@
+"""Batch studies: paper-like de-orbit cases per second, batched vs a loop of single evaluations.
+
+The cases are Table 3's (2 kg, 64 m^2, Cd 2.2, 330 x 685 km, i = 9 deg, NRLMSIS 2.1) with
+mass, area, perigee, F10.7 and F10.7a varied by a Latin hypercube (1.6-2.4 kg, 50-78 m^2,
+310-350 km, 70-250 sfu): re-entries of 1.5 to ~20 hours.
+
+Prints, for one run on this machine:
+- a loop of single evaluations: orbit.propagate_deorbit per case, and the full
+  evaluate(scenario, parts=("deorbit",)) (which adds the three-level solar spread);
+- the batch engine in one process (idsice_core.batch.evaluate_cases, scenario validation
+  and case building included), wall and CPU time;
+- the job runner on 2 worker processes (ProcessPoolBackend) and on a Dask LocalCluster
+  (2 workers, 127.0.0.1), pool start-up excluded;
+- the agreement of batch and single evaluation on a sample of cases.
+
+Run: ``python bench/bench_batch.py`` (``--quick`` for a smaller run).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the CLI: tiny matrices, no BLAS threads
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from app.batch import DaskBackend, ProcessPoolBackend, StudyJob  # noqa: E402
+from idsice_core import evaluate as ev  # noqa: E402
+from idsice_core.batch import Case, evaluate_cases  # noqa: E402
+from idsice_core.orbit import propagate_deorbit  # noqa: E402
+from idsice_core.study import generate_cases, load_study  # noqa: E402
+
+
+def paper_like_study(n: int, seed: int = 1):
+    return load_study({
+        "name": "bench: Table 3-like de-orbit",
+        "axes": [{"path": "deorbit.mass_kg", "distribution": {"kind": "uniform", "low": 1.6, "high": 2.4}},
+                 {"path": "deorbit.area_m2", "distribution": {"kind": "uniform", "low": 50.0, "high": 78.0}},
+                 {"path": "orbit.perigee_alt_km", "distribution": {"kind": "uniform", "low": 310.0, "high": 350.0}},
+                 {"path": "environment.f107", "distribution": {"kind": "uniform", "low": 70.0, "high": 250.0}},
+                 {"path": "environment.f107a", "distribution": {"kind": "uniform", "low": 70.0, "high": 250.0}}],
+        "design": {"kind": "lhs", "samples": n, "seed": seed},
+        "outputs": ["deorbit.reentry_s"],
+    })
+
+
+def cases_of(study):
+    table = generate_cases(study)
+    return [Case(i, u) for i, u in enumerate(table.updates(range(study.n_cases)))]
+
+
+def timed(fn, repeats: int):
+    """(min wall s, min CPU s of this process, last result) over repeats."""
+    best_wall = best_cpu = float("inf")
+    result = None
+    for _ in range(repeats):
+        w, c = time.perf_counter(), time.process_time()
+        result = fn()
+        best_wall = min(best_wall, time.perf_counter() - w)
+        best_cpu = min(best_cpu, time.process_time() - c)
+    return best_wall, best_cpu, result
+
+
+def _proc_cpu_s(pid: int) -> float:
+    """utime + stime of a process, s (Linux /proc)."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def worker_cpu_s(backend) -> float:
+    """CPU seconds used so far by the backend's worker processes."""
+    if isinstance(backend, ProcessPoolBackend):
+        return sum(_proc_cpu_s(pid) for pid in backend._pool._processes)
+    return sum(backend._client.run(time.process_time).values())
+
+
+def run_job(study, backend, chunk_size: int):
+    with tempfile.TemporaryDirectory() as tmp:
+        job = StudyJob(tmp, study, chunk_size=chunk_size)
+        start = time.perf_counter()
+        summary = job.run(backend)
+        wall = time.perf_counter() - start
+        return wall, summary, job.rows()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    n_single, n_eval, n_batch, n_pool, n_check = (8, 2, 200, 800, 10) if args.quick else (20, 5, 500, 4000, 40)
+
+    study = paper_like_study(n_batch)
+    cases = cases_of(study)
+    base = study.base.to_json_dict()
+    from idsice_core.batch import case_scenario
+
+    scenarios = [case_scenario(study, c, base) for c in cases]
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start")
+
+    # --- a loop of single evaluations ---------------------------------------------------
+    deorbit_cases = [ev.deorbit_case(s) for s in scenarios[:n_single]]
+    wall, cpu, results = timed(lambda: [propagate_deorbit(c) for c in deorbit_cases], 2)
+    hours = np.array([r.reentry_s for r in results]) / 3600.0
+    single_rate = n_single / wall
+    print(f"single propagate_deorbit loop   : {single_rate:7.1f} cases/s  ({1e3 * wall / n_single:.1f} ms/case wall, "
+          f"{1e3 * cpu / n_single:.1f} ms CPU; re-entries {hours.min():.1f}-{hours.max():.1f} h)")
+    wall, cpu, _ = timed(lambda: [ev.evaluate(s, parts=("deorbit",)) for s in scenarios[:n_eval]], 1)
+    print(f"single evaluate(deorbit) loop   : {n_eval / wall:7.1f} cases/s  ({1e3 * wall / n_eval:.0f} ms/case: "
+          f"the case, its three-level F10.7 spread and the series)")
+
+    # --- the batch engine in this process -----------------------------------------------------
+    wall, cpu, rows = timed(lambda: evaluate_cases(study, cases), 2)
+    batch_rate = n_batch / wall
+    print(f"batch engine, 1 process, {n_batch} cases: {batch_rate:7.1f} cases/s wall, {n_batch / cpu:7.1f} cases/CPU-s "
+          f"({batch_rate / single_rate:.1f}x the single loop)")
+    assert all(r["status"] == "ok" for r in rows)
+
+    # --- agreement with single evaluation ---------------------------------------------------------
+    sample = np.linspace(0, n_batch - 1, n_check).astype(int)
+    single = [ev.evaluate_deorbit(scenarios[k])["reentry_s"] for k in sample]
+    rel = np.array([abs(rows[k]["deorbit.reentry_s"] / s - 1.0) for k, s in zip(sample, single)])
+    print(f"agreement on {n_check} cases      : max |batch/single - 1| = {rel.max():.2e}, median {np.median(rel):.2e} (limit 5e-3)")
+
+    # --- 2 worker processes ------------------------------------------------------------------------
+    big = paper_like_study(n_pool, seed=2)
+    chunk = 250
+    def on(backend, label):
+        run_job(paper_like_study(4, seed=3), backend, 2)  # start the workers
+        cpu0 = worker_cpu_s(backend)
+        wall, summary, out = run_job(big, backend, chunk)
+        cpu = worker_cpu_s(backend) - cpu0
+        print(f"{label}, {n_pool} cases: {n_pool / wall:7.1f} cases/s wall ({n_pool / wall / single_rate:.0f}x the single loop); "
+              f"workers used {cpu:.1f} CPU-s = {n_pool / cpu:.0f} cases per CPU-s, {2 * n_pool / cpu:.0f} cases/s on 2 free cores "
+              f"({summary.n_failed} failed, chunks of {chunk})")
+        return out
+
+    with ProcessPoolBackend(2) as pool:
+        pool_rows = on(pool, "process pool, 2 workers")
+    with DaskBackend(None, workers=2) as dask:
+        dask_rows = on(dask, "Dask LocalCluster, 2 workers")
+    print(f"rows identical on both backends: {all(a == b for a, b in zip(pool_rows, dask_rows))}")
+    print(f"machine load average at the end: {os.getloadavg()[0]:.1f}")
+
+
+if __name__ == "__main__":
+    main()
