@@ -125,7 +125,10 @@ def evaluate_cases(study: Study, cases: Sequence[Case], *, vectorised: bool = Tr
         if batch is None or not batch.applies(names):
             fallback.update(live)
             continue
-        done = batch.run([scenarios[k] for k in live], names)
+        try:
+            done = batch.run([scenarios[k] for k in live], names)
+        except Exception:  # noqa: BLE001 - an unforeseen failure of the batch: every case alone
+            done = [None] * len(live)
         for k, values in zip(live, done):
             if values is None:
                 fallback.add(k)
@@ -273,11 +276,12 @@ class _SizingBatch:
 def batch_integrator_settings():
     """Integrator settings of the batched de-orbit: :data:`idsice_core.orbit.DEFAULT_SETTINGS`
     with the step control of :data:`BATCH_SETTINGS_OVERRIDES`."""
-    from dataclasses import replace
+    from dataclasses import fields, replace
 
     from .orbit import DEFAULT_SETTINGS
 
-    return replace(DEFAULT_SETTINGS, **BATCH_SETTINGS_OVERRIDES)
+    known = {f.name for f in fields(DEFAULT_SETTINGS)}
+    return replace(DEFAULT_SETTINGS, **{k: v for k, v in BATCH_SETTINGS_OVERRIDES.items() if k in known})
 
 
 #: Step control of the batched de-orbit. Single evaluation uses 8 Gauss-Legendre nodes and

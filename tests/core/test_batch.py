@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from idsice_core.batch import Case, evaluate_case, evaluate_cases, run_chunk
+from idsice_core.batch import BATCH_SETTINGS_OVERRIDES, Case, batch_integrator_settings, evaluate_case, evaluate_cases, run_chunk
 from idsice_core.study import OUTPUTS, generate_cases, load_study
 
 SIZING = [o for o in OUTPUTS if o.startswith("sizing.") and not o.startswith("sizing.max_torque_Nm.")]
@@ -136,3 +136,9 @@ def test_run_chunk_takes_the_study_or_its_json_and_keeps_the_order():
     assert [r["case"] for r in rows] == [2, 0]
     assert [r["sizing.sail_area_m2"] for r in rows] == [4 * 8.0 * 3.0, 4 * 8.0 * 1.0]
     assert all(math.isfinite(r["sizing.sail_area_m2"]) for r in rows)
+
+
+def test_batch_integrator_settings_are_the_documented_ones():
+    settings = batch_integrator_settings()
+    for name, value in BATCH_SETTINGS_OVERRIDES.items():
+        assert getattr(settings, name) == value, name
