@@ -6,26 +6,32 @@ Method
    a frame that turns with the J2 apsidal motion, k = e (cos(w - phi), sin(w - phi)),
    the inclination i, the node RAAN and the accumulated apsidal angle phi (so
    w = atan2(k_y, k_x) + phi). This is non-singular at e = 0, which drag crosses.
-   The osculating elements of the case are turned into mean ones with Kozai's
-   first-order short-period term of a (Kozai 1959, Eq. 26); J2's secular rates move
-   RAAN and w (Vallado Eq. 9-41 and 9-42).
+   The initial mean elements are the time means of the osculating ones over one
+   drag-free Cowell revolution; J2's secular rates move RAAN and w (Vallado Eq. 9-41,
+   9-42).
 2. **Orbit-averaged drag.** The rates of a, of the eccentricity vector and of i are the
-   means over one Keplerian orbit, in mean anomaly, of the exact Gauss-vector forms
+   means over one orbit, in mean anomaly, of the exact Gauss-vector forms
    da/dt = 2 a^2 (v . f) / mu and de/dt = (f x h + v x (r x f)) / mu, with the drag f of
    :func:`idsice_core.orbit.drag_acceleration` in co-rotating air. The orbit is sampled
    at K points evenly spaced in eccentric anomaly (the trapezoid rule, spectrally
    accurate for this periodic integrand; K grows with a e / H for eccentric orbits), at
    the times along that orbit, so NRLMSIS sees the real latitudes, longitudes and
-   local times -- one NRLMSIS call per rate evaluation. The ODE is integrated by
-   scipy's RK45 with ``rtol`` (default 1e-6).
+   local times -- one NRLMSIS call per rate evaluation. The sampled radius is that of
+   the J2-perturbed orbit, not of the mean ellipse (:func:`j2_radius_offset`: the mean
+   radius of a circular orbit lies 1.5 J2 R^2/a (1 - 1.5 sin^2 i) below a, 10 km at
+   low inclination, which is 20 % in density). scipy's RK45 integrates the mean
+   elements with absolute tolerances (``LifetimeSettings``), and no step lets a decay by
+   more than half a scale height.
 3. **Handover.** When the decay per revolution reaches ``handover_decay_fraction`` of the
    density scale height at perigee (or the perigee comes within ``handover_margin_m`` of
    the end altitude), averaging stops being valid; the mean state is turned back into an
-   osculating one (at perigee) and :func:`idsice_core.orbit.propagate_deorbit` (Cowell)
-   finishes the run. Cases that start past this point go straight to Cowell.
+   osculating one (at perigee, first order in J2) and
+   :func:`idsice_core.orbit.propagate_deorbit` (Cowell) finishes the run. Cases that
+   start past this point go straight to Cowell.
 
-Accuracy: within 5 % of Cowell from hours to a year (tests; measured < 1 % on the
-test cases), the spread of the atmosphere itself being tens of percent.
+Accuracy: within 5 % of Cowell from hours to a year (tests; measured within 0.6 % on the
+four test cases from 1.5 days to 300 days), while the atmosphere's own uncertainty is
+tens of percent. Speed: 0.2-0.5 s for 10-50 years (bench/bench_orbit.py).
 
 Compliance
 ----------
@@ -75,7 +81,8 @@ DEFAULT_HORIZON_S = 100.0 * SECONDS_PER_JULIAN_YEAR
 class LifetimeSettings:
     """Tolerances of the orbit-averaged phase.
 
-    rtol: relative tolerance of the RK45 integration of the mean elements.
+    sma_tolerance_m, eccentricity_tolerance, angle_tolerance_rad: absolute tolerances of
+    the RK45 integration of the mean elements (a, the eccentricity vector, i/RAAN/phi).
     min_samples, max_samples: orbit samples per averaged rate (K grows with a e / H).
     handover_decay_fraction: hand over to Cowell when the decay of a per revolution
     reaches this fraction of the density scale height at perigee.
@@ -303,20 +310,26 @@ def _mean_state(case: DeorbitCase) -> np.ndarray:
     probe = replace(case, include_drag=False, atmosphere="exponential", max_duration_s=period)
     settings = replace(DEFAULT_SETTINGS, steps_per_revolution=16.0)
     series = propagate_deorbit(probe, settings).series
-    el = elements_from_state(series.position_m, series.velocity_m_s)
-    t = series.t_s
+    r, v, t = series.position_m, series.velocity_m_s, series.t_s
     span = t[-1] - t[0]
 
     def mean(x):
-        return float(np.trapezoid(x, t) / span)
+        return np.trapezoid(x, t, axis=0) / span
 
-    raan = np.unwrap(el.raan_rad)
-    a, inc, raan_mid = mean(el.semi_major_axis_m), mean(el.inclination_rad), mean(raan)
-    ex, ey = mean(el.eccentricity * np.cos(el.arg_perigee_rad)), mean(el.eccentricity * np.sin(el.arg_perigee_rad))
+    # means of vectors, not of angles: no trouble at e = 0 or i = 0
+    h = _cross(r, v)
+    h_hat = mean(h / np.linalg.norm(h, axis=1, keepdims=True))
+    h_hat /= np.linalg.norm(h_hat)
+    e_vec = mean(_cross(v, h) / MU_EARTH - r / np.linalg.norm(r, axis=1, keepdims=True))
+    a = float(mean(series.semi_major_axis_m))
+    inc = math.acos(min(max(float(h_hat[2]), -1.0), 1.0))
+    node = np.array([-h_hat[1], h_hat[0], 0.0])
+    node = node / np.linalg.norm(node) if np.linalg.norm(node) > 1e-12 else np.array([1.0, 0.0, 0.0])
+    ex, ey = float(e_vec @ node), float(e_vec @ _cross(h_hat, node))
     raan_dot, argp_dot = (float(x) for x in j2_secular_rates(a, math.hypot(ex, ey), inc))
     back = -argp_dot * 0.5 * span  # the means are those of mid-revolution
     kx, ky = ex * math.cos(back) - ey * math.sin(back), ex * math.sin(back) + ey * math.cos(back)
-    return np.array([a, kx, ky, inc, raan_mid - raan_dot * 0.5 * span, 0.0])
+    return np.array([a, kx, ky, inc, math.atan2(node[1], node[0]) - raan_dot * 0.5 * span, 0.0])
 
 
 def _osculating_elements(y, include_j2: bool) -> OrbitElements:

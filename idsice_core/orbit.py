@@ -116,10 +116,11 @@ def parse_epoch(epoch, name: str = "epoch") -> np.datetime64:
     Raises :class:`OrbitError` naming ``name`` when it cannot be parsed.
     """
     try:
+        if isinstance(epoch, str):
+            text = epoch.strip()
+            epoch = datetime.fromisoformat(text[:-1] + "+00:00" if text.endswith(("Z", "z")) else text)
         if isinstance(epoch, datetime) and epoch.tzinfo is not None:
             epoch = epoch.replace(tzinfo=None) - epoch.utcoffset()
-        if isinstance(epoch, str) and epoch.endswith("Z"):
-            epoch = epoch[:-1]
         value = np.datetime64(epoch, "ns")
     except (TypeError, ValueError, OverflowError) as exc:
         raise OrbitError(f"{name} must be a UTC date-time such as '2019-01-01T00:00:00', got {epoch!r}", parameter=name) from exc
@@ -1097,9 +1098,10 @@ def reproduction_rows():
     """Rows of ``idsice reproduce``: Table 3's re-entry time at F10.7 = 70/150/250 and the
     lifetime of the 1U without sails.
 
-    The paper gives "within 3 hours" without stating its atmosphere. With NRLMSIS 2.1 at
-    F10.7 = F10.7a = 150, Ap = 4, from 2019-01-01T00Z, the de-orbit takes about 3.3 h:
-    just over two revolutions, so "within 3 hours" holds only for high solar activity.
+    The paper gives "within 3 hours" without stating its atmosphere or solar activity.
+    With NRLMSIS 2.1 at F10.7 = F10.7a = 150, Ap = 4, from 2019-01-01T00Z, the de-orbit
+    takes 3.26 h, just over two revolutions; "within 3 hours" holds for F10.7 above about
+    160, and low activity (70) stretches it to 10 h.
     """
     from .lifetime import estimate_lifetime
     from .reproduce import ReproRow
