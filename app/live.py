@@ -34,6 +34,7 @@ module only orders, caches per session and routes them.
 from __future__ import annotations
 
 import json
+import os
 import secrets
 import threading
 import time
@@ -43,6 +44,7 @@ from typing import Literal
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Request
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 from idsice_core import evaluate as ev
@@ -214,12 +216,73 @@ class ResultCache:
             running.set()
 
 
+class RefineWorker:
+    """One worker process for the slow parts (closed loop, de-orbit, lifetime, Fig. 14).
+
+    They run outside the server process so that they never hold its GIL while an
+    ``/update`` for a slider is being answered. A refine checks before each part whether a
+    newer scenario has replaced its own, so overtaken work is not started (and a part in
+    flight is dropped when it returns).
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool = None
+
+    def _executor(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with self._lock:
+            if self._pool is None:
+                # Lower priority: on a busy machine the slider's fast path gets the CPU first.
+                self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                                 initializer=_lower_priority)
+            return self._pool
+
+    def start(self) -> None:
+        """Start the worker now (imports take ~1 s) instead of at the first refine."""
+        self._executor().submit(compute_part, "warm-up", {}).result()
+
+    def run(self, part: str, scenario: Scenario) -> dict:
+        status, value, parameter = self._executor().submit(compute_part, part, scenario.to_json_dict()).result()
+        if status == "error":
+            raise IdsiceError(value, parameter=parameter)
+        return value
+
+    def close(self) -> None:
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _lower_priority() -> None:
+    try:
+        os.nice(10)
+    except (AttributeError, OSError):  # not on every platform
+        pass
+
+
+def compute_part(part: str, scenario_json: dict) -> tuple[str, object, str | None]:
+    """Worker-process entry: ("ok", result, None) or ("error", message, parameter)."""
+    if part == "warm-up":
+        return "ok", None, None
+    try:
+        scenario = Scenario.model_validate(scenario_json)
+        result = authority_curve(scenario) if part == "authority" else ev.evaluate(scenario, [part])[part]
+        return "ok", result, None
+    except IdsiceError as exc:
+        return "error", str(exc), exc.parameter
+
+
 class LiveSessions:
     """All live sessions of one server, and the viewer hub they draw into (None: no 3D view)."""
 
     def __init__(self, hub=None, max_sessions: int = MAX_SESSIONS) -> None:
         self.hub = hub
         self.results = ResultCache()
+        self.worker = RefineWorker()
         self._max = max_sessions
         self._lock = threading.Lock()
         self._sessions: OrderedDict[str, LiveSession] = OrderedDict()
@@ -313,7 +376,18 @@ def linear_attitude(scenario: Scenario) -> dict:
     }
 
 
-@router.post("/sessions/{session_id}/update")
+class FastJSONResponse(JSONResponse):
+    """JSON straight from plain dicts and lists (the core's results are already JSON types).
+
+    Returning a Response skips FastAPI's per-element ``jsonable_encoder`` walk, which costs
+    several ms on the ~300-point series of a live update.
+    """
+
+    def render(self, content) -> bytes:
+        return json.dumps(content, separators=(",", ":"), allow_nan=False).encode("utf-8")
+
+
+@router.post("/sessions/{session_id}/update", response_class=FastJSONResponse)
 def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     """Fast results for a control change, and the 3D view redrawn (see the module docstring)."""
     start = time.perf_counter()
@@ -356,10 +430,10 @@ def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     out["scenario"] = scenario.to_json_dict()
     out["server_ms"] = _ms(start)
     out["timings_ms"] = timings
-    return out
+    return FastJSONResponse(out)
 
 
-@router.post("/sessions/{session_id}/refine")
+@router.post("/sessions/{session_id}/refine", response_class=FastJSONResponse)
 def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     """Slow results for the state ``seq``; stops early (``stale``) once a newer state arrives."""
     start = time.perf_counter()
@@ -379,9 +453,8 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
         t0 = time.perf_counter()
         try:
             key = _inputs_key(scenario, *REFINE_INPUTS[part])
-            compute = (lambda: authority_curve(scenario)) if part == "authority" else (lambda p=part: ev.evaluate(scenario, [p])[p])
-            out[part], _ = live.results.get(part, key, compute)
-        except (IdsiceError, ImportError) as exc:  # one part failing must not hide the others
+            out[part], _ = live.results.get(part, key, lambda p=part: live.worker.run(p, scenario))
+        except Exception as exc:  # noqa: BLE001 - one part failing must not hide the others; the page shows why
             errors[part] = _failure(part, exc)
         timings[part] = _ms(t0)
     with session.lock:
@@ -396,7 +469,7 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     out["playback"] = _playback(session)
     out["server_ms"] = _ms(start)
     out["timings_ms"] = timings
-    return out
+    return FastJSONResponse(out)
 
 
 @router.post("/sessions/{session_id}/frame")
@@ -417,7 +490,9 @@ def _failure(part: str, exc: Exception) -> str:
     """Why a part has no result: the core's message (naming the field), or a missing core model."""
     if isinstance(exc, ImportError):
         return f"{part}: the core model is not installed ({exc})"
-    return f"{getattr(exc, 'parameter', None) or part}: {exc}"
+    if not isinstance(exc, IdsiceError):
+        return f"{part}: internal error {type(exc).__name__}: {exc}"
+    return f"{exc.parameter or part}: {exc}"
 
 
 def authority_curve(scenario: Scenario) -> dict:

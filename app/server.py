@@ -15,6 +15,7 @@ import argparse
 import logging
 import socket
 import sys
+import threading
 from pathlib import Path
 
 from fastapi import FastAPI
@@ -105,14 +106,17 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *,
     except PortInUseError as exc:
         print(f"error: {str(exc).replace('--http-port', '--port')}", file=sys.stderr)
         return EXIT_FAILURE
+    app = create_app(settings, viewer=hub)
+    live = app.state.live
+    threading.Thread(target=live.worker.start, name="idsice-refine-warm-up", daemon=True).start()
     try:
-        app = create_app(settings, viewer=hub)
         print(f"IDSICE dashboard: http://{host}:{port}/   API: http://{host}:{port}/api/v1   3D viewer: port {hub.port}", flush=True)
         config = uvicorn.Config(app, host=host, port=port, log_level="warning")
         server = uvicorn.Server(config)
         server.run()
         return EXIT_OK if server.started else EXIT_FAILURE
     finally:
+        live.worker.close()
         hub.server.stop()
 
 
