@@ -133,6 +133,16 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "lifetime.compliance.rule_5y": ("-", "lifetime within 5 years"),
 }
 
+_BOOL_OUTPUTS = {"sizing.frame.ok", "deorbit.reentered", "lifetime.reentered",
+                 "lifetime.compliance.rule_25y", "lifetime.compliance.rule_5y"}
+_TEXT_OUTPUTS = {"sizing.frame.governing"}
+
+
+def output_type(name: str) -> Literal["float", "bool", "str"]:
+    """JSON type of an output's values (None aside): ``float``, ``bool`` or ``str``."""
+    return "bool" if name in _BOOL_OUTPUTS else "str" if name in _TEXT_OUTPUTS else "float"
+
+
 #: Outputs whose per-case cost caps the study at ``costly_cases_max`` cases.
 COSTLY_PREFIXES = ("attitude.", "sizing.max_torque_Nm.")
 
@@ -297,6 +307,22 @@ class Axis(_StudySection):
         return None
 
     @property
+    def value_type(self) -> Literal["int", "float", "bool", "str", "json"]:
+        """Type of the axis's values in the results (``json``: lists, objects or a mixture)."""
+        if self.values is None:
+            return "int" if resolve_path(self.path).integer else "float"
+        kinds = {type(v) for v in self.values if v is not None}
+        if kinds == {bool}:
+            return "bool"
+        if kinds == {int}:
+            return "int"
+        if kinds and kinds <= {int, float}:
+            return "float"
+        if kinds == {str}:
+            return "str"
+        return "json"
+
+    @property
     def column(self) -> str:
         """Column name in the results: the path."""
         return self.path
@@ -432,6 +458,13 @@ class Study(_StudySection):
     def columns(self) -> list[str]:
         """Result columns: case, status, error, the axes' paths, then the outputs."""
         return ["case", "status", "error", *[a.column for a in self.axes], *self.outputs]
+
+    def column_types(self) -> dict[str, str]:
+        """Type of each result column: int, float, bool, str or json (see Axis.value_type)."""
+        types_ = {"case": "int", "status": "str", "error": "str"}
+        types_.update({a.column: a.value_type for a in self.axes})
+        types_.update({o: output_type(o) for o in self.outputs})
+        return types_
 
     def to_json_dict(self) -> dict:
         return self.model_dump(mode="json", by_alias=True)

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Path as PathParam, Query, Request, Response, status
+from fastapi.responses import StreamingResponse
 
 from idsice_core.study import OUTPUTS, STUDY_LIMITS, Study, study_json_schema
 
@@ -238,25 +239,39 @@ def study_status(job_id: JobId, jobs: JobsDep) -> dict:
     return _describe(job_id, _job_or_404(jobs, job_id))
 
 
+#: Rows of one JSON answer unless ``limit`` says otherwise (CSV streams every row).
+JSON_ROWS_DEFAULT = 100_000
+
+
 @router.get("/{job_id}/results", responses={404: {"description": "no such job"}, 200: {"content": {"text/csv": {}}}})
 def study_results(
     job_id: JobId,
     jobs: JobsDep,
     format: Annotated[Literal["json", "csv"], Query(description="json (columns + rows) or csv")] = "json",
-    offset: Annotated[int, Query(ge=0, le=STUDY_LIMITS["cases_max"], description="first row")] = 0,
-    limit: Annotated[int, Query(ge=1, le=STUDY_LIMITS["cases_max"], description="largest number of rows")] = STUDY_LIMITS["cases_max"],
+    offset: Annotated[int, Query(ge=0, le=STUDY_LIMITS["cases_max"], description="first row (of the finished rows)")] = 0,
+    limit: Annotated[int | None, Query(ge=1, le=STUDY_LIMITS["cases_max"],
+                                       description=f"largest number of rows (JSON default {JSON_ROWS_DEFAULT}; CSV default all)")] = None,
 ):
-    """The finished rows in case order (all of them once the job is done)."""
+    """The finished rows in case order (all of them once the job is done), paged by offset and limit."""
     job = _job_or_404(jobs, job_id)
     state = job.status().get("state")
     columns = job.study.columns()
-    rows = job.rows()[offset:offset + limit]
     if format == "csv":
-        return Response(csv_text(columns, rows), media_type="text/csv", headers={
+        def text():
+            yield csv_text(columns, [])
+            for rows in job.row_batches(offset, limit):
+                yield csv_text(columns, rows).split("\n", 1)[1]
+
+        return StreamingResponse(text(), media_type="text/csv", headers={
             "Content-Disposition": f'attachment; filename="study-{job_id[:12]}.csv"', "X-Study-State": str(state),
         })
+    limit = JSON_ROWS_DEFAULT if limit is None else limit
+    rows = job.rows(offset, limit + 1)
+    more = len(rows) > limit
+    rows = rows[:limit]
     return {"id": job_id, "state": state, "n_cases": job.n_cases, "offset": offset, "columns": columns,
-            "rows": [[r.get(c) for c in columns] for r in rows]}
+            "rows": [[r.get(c) for c in columns] for r in rows],
+            "next_offset": offset + len(rows) if more else None}
 
 
 @router.delete("/{job_id}", responses={404: {"description": "no such job"}})

@@ -84,40 +84,63 @@ def csv_text(columns: Sequence[str], rows: Iterable[dict]) -> str:
     return out.getvalue()
 
 
-def _arrow_column(values: list):
+_ARROW_TYPES = {"int": "int64", "float": "float64", "bool": "bool_", "str": "string", "json": "string"}
+
+
+def arrow_schema(columns: Sequence[str], types: dict[str, str]):
+    """The parquet schema of a study's results (types from :meth:`Study.column_types`)."""
     import pyarrow as pa
 
-    kinds = {type(v) for v in values if v is not None}
-    if kinds & {list, dict, tuple}:
-        return pa.array([None if v is None else json.dumps(v, separators=(",", ":")) for v in values], type=pa.string())
-    if kinds and kinds <= {bool}:
-        return pa.array(values, type=pa.bool_())
-    if kinds and kinds <= {int}:
-        return pa.array(values, type=pa.int64())
-    if kinds and kinds <= {int, float}:
-        return pa.array([None if v is None else float(v) for v in values], type=pa.float64())
-    if not kinds:
-        return pa.array(values, type=pa.float64())  # an all-null output column
-    return pa.array([None if v is None else _cell(v) for v in values], type=pa.string())
+    return pa.schema([(c, getattr(pa, _ARROW_TYPES[types.get(c, "json")])()) for c in columns])
 
 
-def arrow_table(columns: Sequence[str], rows: Sequence[dict]):
-    """A pyarrow Table of the rows, one typed column per result column."""
+def _arrow_values(values: list, kind: str) -> list:
+    if kind == "json":
+        return [None if v is None else (v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))) for v in values]
+    if kind == "float":
+        return [None if v is None else float(v) for v in values]
+    return values
+
+
+def arrow_table(columns: Sequence[str], types: dict[str, str], rows: Sequence[dict]):
+    """A pyarrow Table of the rows with the study's column types."""
     import pyarrow as pa
 
-    return pa.table({c: _arrow_column([r.get(c) for r in rows]) for c in columns})
+    schema = arrow_schema(columns, types)
+    return pa.table({c: pa.array(_arrow_values([r.get(c) for r in rows], types.get(c, "json")), type=schema.field(c).type)
+                     for c in columns}, schema=schema)
 
 
-def write_results(path: str | os.PathLike, columns: Sequence[str], rows: Sequence[dict]) -> Path:
-    """Write the rows to ``path`` atomically, as CSV or parquet by its suffix."""
+def write_results(path: str | os.PathLike, columns: Sequence[str], types: dict[str, str], row_batches: Iterable[Sequence[dict]]) -> Path:
+    """Write batches of rows to ``path`` atomically, as CSV or parquet by its suffix.
+
+    The batches are written one after another (a parquet row group each), so a study of a
+    million cases never sits in memory whole.
+    """
     target = Path(path)
     fmt = result_format(target)
     if fmt == "csv":
-        return write_atomic(target, csv_text(columns, rows).encode("utf-8"))
+        def write_csv(handle) -> None:
+            text = io.TextIOWrapper(handle, encoding="utf-8", newline="")
+            writer = csv.writer(text, lineterminator="\n")
+            writer.writerow(columns)
+            for rows in row_batches:
+                writer.writerows([_cell(r.get(c)) for c in columns] for r in rows)
+            text.flush()
+            text.detach()
+
+        return write_atomic(target, writer=write_csv)
     import pyarrow.parquet as pq
 
-    table = arrow_table(columns, rows)
-    return write_atomic(target, writer=lambda handle: pq.write_table(table, handle))
+    schema = arrow_schema(columns, types)
+
+    def write_parquet(handle) -> None:
+        with pq.ParquetWriter(handle, schema) as out:
+            for rows in row_batches:
+                if rows:
+                    out.write_table(arrow_table(columns, types, rows))
+
+    return write_atomic(target, writer=write_parquet)
 
 
 def result_format(path: str | os.PathLike) -> str:

@@ -114,12 +114,27 @@ class StudyJob:
     def read_chunk(self, chunk_id: int) -> list[dict]:
         return json.loads(self.chunk_path(chunk_id).read_text(encoding="utf-8"))["rows"]
 
-    def rows(self) -> list[dict]:
-        """Every finished row, in case order."""
-        out: list[dict] = []
+    def row_batches(self, offset: int = 0, limit: int | None = None):
+        """The finished rows in case order, chunk by chunk, from the ``offset``-th finished row
+        on and at most ``limit`` of them; chunks before ``offset`` are skipped unread."""
+        left = math.inf if limit is None else limit
         for chunk_id in sorted(self.finished_chunks()):
-            out.extend(self.read_chunk(chunk_id))
-        return out
+            if left <= 0:
+                return
+            size = len(self.chunk_indices(chunk_id))
+            if offset >= size:
+                offset -= size
+                continue
+            rows = self.read_chunk(chunk_id)[offset:]
+            offset = 0
+            if len(rows) > left:
+                rows = rows[:int(left)]
+            left -= len(rows)
+            yield rows
+
+    def rows(self, offset: int = 0, limit: int | None = None) -> list[dict]:
+        """The finished rows in case order (see :meth:`row_batches`)."""
+        return [row for batch in self.row_batches(offset, limit) for row in batch]
 
     def counts(self) -> tuple[int, int]:
         """(cases done, cases failed) from the chunk files."""
@@ -198,8 +213,8 @@ class StudyJob:
         return RunSummary(state, self.n_cases, done, failed, time.perf_counter() - start)
 
     def export(self, path: str | Path) -> Path:
-        """Write every finished row to ``path`` (.csv or .parquet), atomically."""
-        return write_results(path, self.study.columns(), self.rows())
+        """Write every finished row to ``path`` (.csv or .parquet), atomically, chunk by chunk."""
+        return write_results(path, self.study.columns(), self.study.column_types(), self.row_batches())
 
 
 class _LazyChunks:

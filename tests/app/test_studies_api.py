@@ -92,7 +92,12 @@ def test_post_starts_a_job_and_results_match_single_evaluation(client):
     assert [float(x["deorbit.reentry_s"]) if x["deorbit.reentry_s"] else None for x in rows] == \
         [dict(zip(body["columns"], v))["deorbit.reentry_s"] for v in body["rows"]]
     page = client.get(job["urls"]["results"], params={"offset": 1, "limit": 2}).json()
-    assert [v[0] for v in page["rows"]] == [1, 2]
+    assert [v[0] for v in page["rows"]] == [1, 2] and page["next_offset"] == 3
+    last = client.get(job["urls"]["results"], params={"offset": 3, "limit": 2}).json()
+    assert [v[0] for v in last["rows"]] == [3] and last["next_offset"] is None
+    assert body["next_offset"] is None
+    r = client.get(job["urls"]["results"], params={"format": "csv", "offset": 2})
+    assert [int(x["case"]) for x in csv.DictReader(io.StringIO(r.text))] == [2, 3]
 
 
 @pytest.mark.parametrize("body, path, expect", [

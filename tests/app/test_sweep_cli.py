@@ -114,6 +114,24 @@ def test_every_backend_gives_identical_results(tmp_path, capsys, dask_address):
             assert prow["deorbit.reentry_s"] is None
 
 
+def test_lists_and_text_axes_are_json_cells_and_booleans_stay_typed(tmp_path, capsys):
+    failed = [[], [{"sail": 0, "element": 1, "stuck_deg": 10.0}]]
+    data = {"axes": [{"path": "attitude.failed_elements", "values": failed},
+                     {"path": "surface.faces", "values": ["two", "one"]}],
+            "outputs": ["sizing.sail_area_m2", "sizing.frame.ok"]}
+    study = write_study(tmp_path, data, "lists.json")
+    for suffix in ("csv", "parquet"):
+        code, err = sweep(capsys, study, "--out", tmp_path / f"lists.{suffix}")
+        assert code == 0, err
+    rows = read_csv(tmp_path / "lists.csv")
+    assert [json.loads(r["attitude.failed_elements"]) for r in rows] == [[], [], failed[1], failed[1]]
+    assert [r["surface.faces"] for r in rows] == ["two", "one", "two", "one"]
+    assert {r["sizing.frame.ok"] for r in rows} == {"true"} and {r["sizing.sail_area_m2"] for r in rows} == {"64.0"}
+    table = pq.read_table(tmp_path / "lists.parquet")
+    assert [str(table.schema.field(c).type) for c in table.column_names] == ["int64", "string", "string", "string", "string", "double", "bool"]
+    assert json.loads(table.column("attitude.failed_elements")[3].as_py()) == failed[1]
+
+
 def test_dask_backend_reports_an_unreachable_scheduler():
     with pytest.raises(BackendError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
         DaskBackend("tcp://127.0.0.1:9", timeout_s=1.0)
