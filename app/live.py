@@ -62,7 +62,10 @@ FIG8_ALTITUDES_KM = np.linspace(150.0, 1000.0, 35)
 #: Sail-scale multipliers of the Fig. 14 curve (on the unscaled design).
 FIG14_SCALES = np.linspace(0.25, 2.0, 8)
 
-REFINE_PARTS = ("attitude", "deorbit", "lifetime", "authority")
+REFINE_PARTS = ("attitude", "deorbit", "track", "lifetime", "authority")
+#: Earth-view trajectory: propagator samples kept, and two-body points drawn per interval.
+TRACK_SAMPLES = 240
+TRACK_SUBSTEPS = 10
 
 
 class ViewState(BaseModel):
@@ -89,7 +92,7 @@ class RefineIn(BaseModel):
 
     seq: int = Field(ge=0)
     scenario: Scenario
-    parts: list[Literal["attitude", "deorbit", "lifetime", "authority"]] = Field(default_factory=lambda: list(REFINE_PARTS))
+    parts: list[Literal["attitude", "deorbit", "track", "lifetime", "authority"]] = Field(default_factory=lambda: list(REFINE_PARTS))
 
 
 class FrameIn(BaseModel):
@@ -122,6 +125,7 @@ REFINE_INPUTS = {
     "attitude": ("spacecraft", "surface", "environment", "attitude", "motor"),
     "deorbit": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
     "lifetime": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
+    "track": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
     "authority": ("spacecraft", "surface", "environment", "attitude.altitude_km"),
 }
 GEOMETRY_INPUTS = ("spacecraft", "frame.tube_inner_radius_m", "frame.wall_thickness_m")
@@ -270,7 +274,8 @@ def compute_part(part: str, scenario_json: dict) -> tuple[str, object, str | Non
         return "ok", None, None
     try:
         scenario = Scenario.model_validate(scenario_json)
-        result = authority_curve(scenario) if part == "authority" else ev.evaluate(scenario, [part])[part]
+        special = {"authority": authority_curve, "track": deorbit_track}
+        result = special[part](scenario) if part in special else ev.evaluate(scenario, [part])[part]
         return "ok", result, None
     except IdsiceError as exc:
         return "error", str(exc), exc.parameter
@@ -462,9 +467,10 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
             return {"seq": body.seq, "stale": True}  # the view shows a newer scenario: keep its runs
         if "attitude" in out:
             session.attitude = attitude_playback(out["attitude"])
-        if "deorbit" in out:
-            session.deorbit = deorbit_playback(out["deorbit"])
+        if "track" in out:
+            session.deorbit = DeorbitPlayback(np.asarray(out["track"]["t_s"]), np.asarray(out["track"]["position_m"]))
         live.draw(session)
+    out.pop("track", None)  # drawn in the 3D view; the page does not need the positions
     out["errors"] = errors
     out["playback"] = _playback(session)
     out["server_ms"] = _ms(start)
@@ -517,11 +523,20 @@ def attitude_playback(result: dict) -> AttitudePlayback:
     return AttitudePlayback(np.asarray(series["t_s"], float), np.radians(series["euler_deg"]), np.radians(series["deltas_deg"]))
 
 
-def deorbit_playback(result: dict) -> DeorbitPlayback | None:
-    """The Earth-view track of a de-orbit result (positions from the core's series)."""
-    series = result["series"]
-    positions = series.get("position_m") or series.get("position_km")
-    if positions is None:
-        return None
-    scale = 1.0 if "position_m" in series else 1e3
-    return DeorbitPlayback(np.asarray(series["t_s"], float), np.asarray(positions, float) * scale)
+def deorbit_track(scenario: Scenario) -> dict:
+    """The de-orbit trajectory for the Earth view, from the core's propagation.
+
+    The propagator's ECI states are thinned to TRACK_SAMPLES and each interval is filled
+    with TRACK_SUBSTEPS points of the two-body arc from its start (``orbit.kepler_arcs``),
+    so the drawn path is smooth even where the integrator took long steps.
+    """
+    from idsice_core.orbit import kepler_arcs, propagate_deorbit
+
+    series = propagate_deorbit(ev.deorbit_case(scenario)).series
+    idx = ev.sample_indices(len(series.t_s), TRACK_SAMPLES)
+    t, r, v = series.t_s[idx], series.position_m[idx], series.velocity_m_s[idx]
+    dt = np.diff(t)[:, None] * (np.arange(TRACK_SUBSTEPS) / TRACK_SUBSTEPS)[None, :]
+    arcs = kepler_arcs(r[:-1], v[:-1], dt)[0]
+    points = np.concatenate([arcs.reshape(-1, 3), r[-1:]])
+    times = np.concatenate([(t[:-1, None] + dt).reshape(-1), t[-1:]])
+    return {"t_s": times.tolist(), "position_m": points.tolist()}

@@ -165,7 +165,12 @@
   }
 
   // ---- metric cards -----------------------------------------------------------------------
-  const fmt = (x, d = 3) => (x == null ? "–" : Number(x).toPrecision(d));
+  function fmt(x, d = 3) {
+    if (x == null) return "–";
+    const a = Math.abs(Number(x));
+    return a !== 0 && (a < 1e-3 || a >= 1e6) ? Number(x).toExponential(d - 1) : Number(x).toPrecision(d);
+  }
+  const tick = (u, vals) => vals.map((v) => (v == null ? "" : fmt(v, 3).replace(/\.?0+(e|$)/, "$1")));
   const fmtVec = (v, d = 3) => (v == null ? "–" : v.map((x) => fmt(x, d)).join(", "));
   function fmtDuration(s) {
     if (s == null) return "none in the run";
@@ -251,7 +256,7 @@
     plots[key] = { div, title, chart: null, data: null, labels: null };
   }
 
-  function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null } = {}) {
+  function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null } = {}) {
     const p = plots[key];
     p.data = data;
     p.labels = [xLabel, ...labels];
@@ -265,8 +270,8 @@
     }))];
     const opts = {
       width, height: 220, series,
-      scales: { x: { time: false } },
-      axes: [{ label: xLabel, size: 40 }, { label: yLabel, size: 60 }],
+      scales: { x: { time: false }, y: yRange ? { range: yRange } : {} },
+      axes: [{ label: xLabel, size: 40, values: tick }, { label: yLabel, size: 70, values: tick }],
       legend: { live: false },
     };
     if (p.chart) p.chart.destroy();
@@ -316,7 +321,9 @@
     const s = deorbit.series;
     const hours = s.t_s.map((t) => t / 3600);
     draw("fig12", "t (h)", "km", ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
-      [hours, s.semi_major_axis_km.map((a) => a - 6378.137), s.altitude_km, s.perigee_alt_km, s.apogee_alt_km]);
+      [hours, s.semi_major_axis_km.map((a) => a - 6378.137), s.altitude_km, s.perigee_alt_km, s.apogee_alt_km],
+      // The osculating perigee dives below the ground at re-entry; keep the axis at >= 0 km (the CSV has every value).
+      { yRange: (u, min, max) => [Math.max(min, 0), max] });
   }
 
   function drawFig14() {
