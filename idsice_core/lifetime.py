@@ -52,7 +52,7 @@ from scipy.integrate import RK45
 from .aero import SurfaceModel
 from .constants import J2_EARTH, MU_EARTH, R_EARTH, SECONDS_PER_DAY, SECONDS_PER_JULIAN_YEAR
 from .environment import DEFAULT_EPOCH
-from .errors import OrbitError, check_range
+from .errors import NumericalError, OrbitError, check_range
 from .geometry import Configuration, Mode
 from .orbit import (
     DEFAULT_SETTINGS,
@@ -263,6 +263,9 @@ class _AveragedDrag:
             r = r * (1.0 + j2_radius_offset(a, inc, argp + nu) / radius)[:, None]
         stencil = self.density.evaluate(np.array([0]), r[None], times[None])
         rho = np.exp(stencil[3][0, :, 1])
+        if not np.all(np.isfinite(rho)):
+            raise NumericalError(f"NRLMSIS gave a non-finite density at t = {t:.6g} s: the space-weather indices are "
+                                 "outside the model's range", parameter="space_weather")
         f = drag_acceleration(air_relative_velocity(r, v, self.case.corotating_atmosphere), rho, self.bc)
         weights = (1.0 - e * np.cos(ecc_anomaly)) / k  # dM = (1 - e cos E) dE
         h_vec = _cross(r[0], v[0])

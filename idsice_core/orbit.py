@@ -29,28 +29,34 @@ gives them per mode from the free-molecular model.
 
 Integrator and tolerance
 ------------------------
-Gauss-Legendre collocation (an implicit Runge-Kutta-Nystrom method of order 2s, s = 8
-nodes by default, symplectic) solved by fixed-point iteration. Every iteration evaluates
-the forces at all nodes of a step, of every case of a batch, in one numpy pass, so the
-density costs one NRLMSIS call per step for all cases together:
+Gauss-Legendre collocation (an implicit Runge-Kutta-Nystrom method of order 2s, s = 12
+nodes by default, symplectic), solved by Newton iterations. Every iteration evaluates the
+forces at all nodes of a step, of every case of a batch, in one numpy pass, so the density
+costs one NRLMSIS call per step for all cases together:
 
+* The step is predicted by the two-body arc through the nodes, with the last density
+  carried to the nodes' altitudes by the last scale height; Newton iterations with the
+  two-body gravity gradient and the drag's Jacobians (the rest of J2 left out) converge
+  the nodes, first with that guessed drag, then with NRLMSIS.
 * NRLMSIS is evaluated at each node's geodetic position with an altitude stencil of
   +-``density_stencil_m``; later iterates, which move the nodes by metres, interpolate
   log(rho) quadratically in altitude. A node that moves more than
   ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
   density was evaluated gets a fresh NRLMSIS evaluation, so the density used is that of
-  the converged node to well below 1e-4 (horizontal gradients of NRLMSIS are below
-  1e-4 per km).
+  the converged node to about 1e-4 (horizontal gradients of NRLMSIS are below 1e-4 per km).
 * Iterations stop when no node moves by more than ``iteration_rtol`` times the radius.
 * The step is the smallest of a fraction of the osculating period, a fraction of the drag
   time v/|a_drag| and a fraction of the time H/|dh/dt| to cross one density scale
-  height. A step whose iteration does not converge is halved and redone.
+  height. A step whose iteration diverges or does not converge is halved and redone.
 * Re-entry is the first time the geodetic altitude reaches ``end_alt_m``, found on the
-  collocation polynomial (bisection to 1e-5 of a step).
+  collocation polynomial (a 1/32-of-a-step scan, then bisection to 1e-6 of a step).
 
-With the default :class:`IntegratorSettings` the re-entry time of the Table 3 case
-changes by less than 0.05 % when every step fraction is halved (tests check < 0.5 %); the
-energy of a drag-free orbit is kept to 1e-10 over 10 revolutions.
+Tolerance, with the default :class:`IntegratorSettings` (measured; tests check the
+acceptance bounds): the re-entry time of the Table 3 case changes by 2e-6 when every step
+limit is halved or quartered (bound 0.5 %), by < 2e-5 on six other de-orbits from 2 h to
+11 h; the energy of a drag-free orbit is kept to 2e-13 over 10 revolutions (bound 1e-9).
+The series between step ends come from the collocation polynomial and are accurate to
+about 1e-9 of the radius.
 """
 
 from __future__ import annotations
@@ -828,7 +834,19 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
     n_steps = np.zeros(n, int)
     h_cap = np.full(n, np.inf)
     # step-control data from the end of the last step (or the start)
-    stencil0 = density.evaluate(np.arange(n), r[:, None, :], t[:, None]) if np.any(bc > 0.0) else density.vacuum(r[:, None, :])
+    bad_air = np.zeros(n, bool)  # NRLMSIS gave a non-finite density (indices outside its range)
+
+    def air(cases_idx, points, times):
+        """The density stencil at ``points``; cases where it is not finite are flagged
+        (and get a harmless stencil: they fail at the end of the step)."""
+        stencil_ = density.evaluate(cases_idx, points, times)
+        finite = np.isfinite(stencil_[3]).all(axis=(1, 2))
+        if not finite.all():
+            bad_air[cases_idx[~finite]] = True
+            stencil_[3][~finite] = -1000.0
+        return stencil_
+
+    stencil0 = air(np.arange(n), r[:, None, :], t[:, None]) if np.any(bc > 0.0) else density.vacuum(r[:, None, :])
     rho_last = np.exp(stencil0[3][:, 0, 1])
     alt_last = stencil0[2][:, 0]  # where rho_last was evaluated
     scale_height = density.scale_height(stencil0)[:, 0]
@@ -856,6 +874,15 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             record(idx[which], t_start[which] + th * step[which], rr, vv)
 
     while np.any(active):
+        if np.any(bad_air & active):
+            bad = np.flatnonzero(bad_air & active)
+            for k in bad:
+                f107, f107a, _ = profile_indices(density.weather[k], t[k])
+                fail_reason[k] = (f"failed: NRLMSIS gave a non-finite density at t = {t[k]:.6g} s (F10.7 = {float(f107):g}, "
+                                  f"F10.7a = {float(f107a):g}): the indices are outside the model's range")
+            status[bad] = "failed"
+            active[bad] = False
+            continue
         act = np.flatnonzero(active)
         m = act.size
         r0, v0, t0 = r[act], v[act], t[act]
@@ -928,7 +955,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         if not ok.all():  # diverged: keep the arrays finite; these steps are redone shorter
             positions[~ok], velocities[~ok], big_f[~ok] = base[~ok], v0[~ok][:, None, :], 0.0
         drag_on = bc[act] > 0.0
-        stencil = density.evaluate(act, positions, t_nodes) if drag_on.any() else density.vacuum(positions)
+        stencil = air(act, positions, t_nodes) if drag_on.any() else density.vacuum(positions)
         rho = density.interpolate(stencil, positions)[0]
         drag = _drag_force(positions, velocities, rho, bc_nodes, corotating)
         scale = density.scale_height(stencil)
@@ -943,7 +970,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             stale = ok & drag_on & ((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m)).any(axis=1)
             if stale.any():
                 g = np.flatnonzero(stale)
-                fresh = density.evaluate(act[g], positions[g], t_nodes[g])
+                fresh = air(act[g], positions[g], t_nodes[g])
                 for part, new in zip(stencil, fresh):
                     part[g] = new
                 rho[g], alt[g] = density.interpolate(tuple(x[g] for x in stencil), positions[g])[:2]
@@ -953,7 +980,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             converged = ok & (change <= settings.iteration_rtol * rn)
             if (converged | ~ok).all():
                 break
-        accepted = converged
+        accepted = converged & ~bad_air[act]
         rejected = ~accepted
         if np.any(rejected):
             g = act[rejected]

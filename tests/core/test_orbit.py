@@ -286,3 +286,12 @@ def test_reproduction_rows_are_the_propagated_values():
     one_u = rows["lifetime_1u_no_sail_days"]
     assert "0.01 m^2" in one_u.quantity and one_u.unit == "d" and isinstance(one_u.ours, float)
     assert one_u.ours > 100 * rows["deorbit_reentry_h"].ours / 24.0
+
+
+def test_indices_outside_nrlmsis_range_fail_that_case_only():
+    # NRLMSIS 2.1 returns NaN for a daily F10.7 far below its 81-day mean
+    broken = orbit.paper_table3_case(space_weather=SpaceWeather(f107=70.0, f107a=400.0, ap=36.0))
+    with pytest.raises(NumericalError, match="outside the model's range"):
+        orbit.propagate_deorbit(broken)
+    good, bad = orbit.propagate_deorbit_batch([orbit.paper_table3_case(), broken])
+    assert good.reentered and bad.status == "failed" and "F10.7a = 400" in bad.message
