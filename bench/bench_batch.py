@@ -91,7 +91,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    n_single, n_eval, n_batch, n_pool, n_check = (8, 2, 200, 800, 10) if args.quick else (20, 5, 500, 4000, 40)
+    n_single, n_eval, n_batch, n_pool, n_check = (8, 2, 200, 1600, 10) if args.quick else (20, 5, 1000, 8000, 40)
 
     study = paper_like_study(n_batch)
     cases = cases_of(study)
@@ -127,7 +127,7 @@ def main() -> None:
 
     # --- 2 worker processes ------------------------------------------------------------------------
     big = paper_like_study(n_pool, seed=2)
-    chunk = 250
+    chunk = 200 if args.quick else 1000
     def on(backend, label):
         run_job(paper_like_study(4, seed=3), backend, 2)  # start the workers
         cpu0 = worker_cpu_s(backend)

@@ -42,14 +42,16 @@ class JobDirectoryError(RuntimeError):
 
 
 def default_chunk_size(study: Study) -> int:
-    """Cases per chunk: about 16 chunks (progress, and work for every worker), at most 500
+    """Cases per chunk: about 8 chunks (progress, and work for every worker), at most 1000
     per chunk (8 when a costly output is asked for).
 
-    It depends on the study alone: a chunk's cases are evaluated together, so the same
+    Big chunks pay: the batched de-orbit does ~280 paper-like cases per CPU-second in chunks
+    of 100, ~430 in chunks of 500 and ~480 in chunks of 1000 (bench/bench_batch.py). The
+    size depends on the study alone: a chunk's cases are evaluated together, so the same
     chunks on every backend give identical rows.
     """
-    cap = 8 if any(o.startswith(("attitude.", "sizing.max_torque_Nm.")) for o in study.outputs) else 500
-    return max(1, min(cap, math.ceil(study.n_cases / 16)))
+    cap = 8 if any(o.startswith(("attitude.", "sizing.max_torque_Nm.")) for o in study.outputs) else 1000
+    return max(1, min(cap, math.ceil(study.n_cases / 8)))
 
 
 @dataclass(frozen=True)
