@@ -13,6 +13,7 @@ height above the WGS-84 ellipsoid, in m; time is a numpy ``datetime64`` (UTC).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -81,12 +82,16 @@ def nrlmsis(
     f107=None,
     f107a=None,
     ap=None,
+    on_nonfinite: Literal["raise", "nan"] = "raise",
 ) -> AtmosphereState:
     """NRLMSIS 2.1 at the given points, vectorised in one pymsis call.
 
     ``altitude_m``, ``latitude_rad``, ``longitude_rad`` and ``time`` (datetime64, UTC)
     broadcast together. Indices come from ``space_weather`` or, per point, from the arrays
     ``f107``, ``f107a`` and ``ap`` (which override it); a solar-cycle profile passes arrays.
+    NRLMSIS returns NaN for some index combinations (a daily F10.7 far below F10.7a): by
+    default that raises :class:`AtmosphereRangeError`; batch callers that isolate failing
+    cases themselves pass ``on_nonfinite="nan"`` and get the NaN back.
     """
     import pymsis
 
@@ -99,11 +104,16 @@ def nrlmsis(
         raise AtmosphereRangeError(f"time must be a UTC datetime64 or ISO 8601 string, got {time!r}", parameter="time") from exc
     if np.any(np.isnat(t)):
         raise AtmosphereRangeError("time must not be NaT", parameter="time")
-    sw = space_weather or SpaceWeather()
-    f107 = check_range("f107", sw.f107 if f107 is None else f107, 0.0, 400.0, unit="sfu", error=AtmosphereRangeError)
-    f107a = check_range("f107a", sw.f107a if f107a is None else f107a, 0.0, 400.0, unit="sfu", error=AtmosphereRangeError)
-    ap = check_range("ap", sw.ap if ap is None else ap, 0.0, 400.0, error=AtmosphereRangeError)
+    sw = space_weather or SpaceWeather()  # a SpaceWeather is validated when it is made
 
+    def index(name, per_point, default):
+        if per_point is None:
+            return np.float64(default)
+        return check_range(name, per_point, 0.0, 400.0, unit="sfu" if name != "ap" else "", error=AtmosphereRangeError)
+
+    f107 = index("f107", f107, sw.f107)
+    f107a = index("f107a", f107a, sw.f107a)
+    ap = index("ap", ap, sw.ap)
     alt, lat, lon, t, f107, f107a, ap = np.broadcast_arrays(alt, lat, lon, t, f107, f107a, ap)
     shape = alt.shape
     n = alt.size
@@ -114,11 +124,20 @@ def nrlmsis(
         alt.ravel() / 1e3,
         f107s=f107.ravel(),
         f107as=f107a.ravel(),
-        aps=np.repeat(ap.ravel()[:, None], 7, axis=1),
+        aps=np.broadcast_to(ap.reshape(n, 1), (n, 7)),
     ).reshape(n, -1).astype(float)
     density = out[:, 0]
-    number = np.nan_to_num(out[:, 1:10], nan=0.0)  # some species are NaN at some heights
     temperature = out[:, 10]
+    if on_nonfinite == "raise" and not (np.isfinite(density.sum()) and np.isfinite(temperature.sum())):
+        bad = int(np.flatnonzero(~(np.isfinite(density) & np.isfinite(temperature)))[0])
+        raise AtmosphereRangeError(
+            "NRLMSIS returned a non-finite state for f107={:g}, f107a={:g}, ap={:g} at {:g} km: "
+            "the indices are inconsistent or outside the model's domain".format(
+                float(f107.ravel()[bad]), float(f107a.ravel()[bad]), float(ap.ravel()[bad]), float(alt.ravel()[bad]) / 1e3),
+            parameter="f107",
+        )
+    number = out[:, 1:10]
+    number[np.isnan(number)] = 0.0  # some species are NaN at some heights
     mean_mass = (number @ _SPECIES_MASS_KG) / number.sum(axis=1)
     return AtmosphereState(density.reshape(shape), temperature.reshape(shape), mean_mass.reshape(shape))
 
@@ -151,7 +170,7 @@ def exponential_density(altitude_m) -> np.ndarray:
     """
     h_km = _check_altitude(altitude_m, EXPONENTIAL_ALTITUDE_RANGE_M) / 1e3
     idx = np.clip(np.searchsorted(_VALLADO_TABLE[:, 0], h_km, side="right") - 1, 0, len(_VALLADO_TABLE) - 1)
-    h0, rho0, scale = _VALLADO_TABLE[idx].T
+    h0, rho0, scale = (_VALLADO_TABLE[idx, col] for col in range(3))
     return rho0 * np.exp(-(h_km - h0) / scale)
 
 

@@ -173,6 +173,7 @@ class _Flows:
                 np.radians([e.latitude_deg for e in env]), np.radians([e.longitude_deg for e in env]),
                 np.array([ev.epoch(points[i][0]) for i in msis]),
                 f107=np.array([e.f107 for e in env]), f107a=np.array([e.f107a for e in env]), ap=np.array([e.ap for e in env]),
+                on_nonfinite="nan",
             )
             states.update({i: (state, j) for j, i in enumerate(msis)})
         if expo:
@@ -287,9 +288,11 @@ def batch_integrator_settings():
 #: Step control of the batched de-orbit. Single evaluation uses 8 Gauss-Legendre nodes and
 #: about 12 long steps per Table 3 re-entry; with many cases per NRLMSIS call the cost is
 #: set by the horizontal NRLMSIS evaluations (~10 us per node, one per node and step) and
-#: the fixed-point sweeps, and 3 nodes on steps twice as short cost 2.4x less for the same
-#: accuracy: re-entry times within 2.5e-4 of single evaluation over Table 3-like cases
-#: (mass 1.5-2.5 kg, area 48-80 m^2, perigee 300-360 km, F10.7 70-250; bench/bench_batch.py).
+#: the fixed-point sweeps, and 3 nodes on shorter steps cost 2.2x less: re-entry times
+#: within 2.5e-4 of single evaluation over Table 3-like cases (mass 1.5-2.5 kg, area
+#: 48-80 m^2, perigee 300-360 km, F10.7 70-250), and within 1.2e-3 over a wide sample
+#: (A/m 0.2-400 m^2/kg, perigee 250-450 km, apogee to 800 km, any inclination, re-entries
+#: up to two days); bench/bench_batch.py --wide.
 BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {
     "nodes": 3,
     "steps_per_revolution": 8.0,

@@ -711,7 +711,6 @@ class TrackDensity:
         heights = alt[..., None] + self.offsets  # (k, p, 3)
         clipped = np.clip(heights, 0.0, ATMOSPHERE_TOP_M)
         if self.model == "exponential":
-            # exponential_density is called on a flat array: its table lookup transposes N-d input
             log_rho = np.log(_atmosphere.exponential_density(clipped.ravel())).reshape(clipped.shape)
         else:
             theta = self.theta0[cases][:, None] + OMEGA_EARTH * t
@@ -719,7 +718,7 @@ class TrackDensity:
             when = (self.epochs_ns[cases][:, None] + np.round(t * 1e9).astype(np.int64)).astype("datetime64[ns]")
             f107, f107a, ap = profile_indices(self.weather[cases][:, None, :], t)
             state = _atmosphere.nrlmsis(clipped, lat[..., None], lon[..., None], when[..., None], None,
-                                        f107=f107[..., None], f107a=f107a[..., None], ap=ap[..., None])
+                                        f107=f107[..., None], f107a=f107a[..., None], ap=ap[..., None], on_nonfinite="nan")
             log_rho = np.log(state.density_kg_m3)
         # above the model's top, continue with a constant scale height
         log_rho = log_rho - np.maximum(heights - ATMOSPHERE_TOP_M, 0.0) / TOP_SCALE_HEIGHT_M

@@ -134,3 +134,17 @@ def test_bad_latitude_and_time():
 
 def test_msis_range_constant_is_what_the_checks_use():
     assert atmosphere.MSIS_ALTITUDE_RANGE_M == (0.0, 1000e3)
+
+
+def test_inconsistent_indices_raise_instead_of_nan():
+    # NRLMSIS 2.1 answers NaN for a daily F10.7 far below its 81-day mean.
+    with pytest.raises(AtmosphereRangeError, match="non-finite state for f107=70, f107a=400"):
+        nrlmsis(400e3, 0.0, 0.0, np.datetime64("2019-01-01"), SpaceWeather(70.0, 400.0, 4.0))
+    kept = nrlmsis(np.array([400e3, 400e3]), 0.0, 0.0, np.datetime64("2019-01-01"), f107=[150.0, 70.0], f107a=[150.0, 400.0], ap=4.0, on_nonfinite="nan")
+    assert np.isfinite(kept.density_kg_m3[0]) and not np.isfinite(kept.density_kg_m3[1])
+
+
+def test_exponential_density_keeps_the_shape_of_nd_input():
+    h = np.array([[300e3, 500e3, 700e3], [310e3, 320e3, 330e3]])
+    expected = np.array([[float(exponential_density(x)) for x in row] for row in h])
+    np.testing.assert_array_equal(exponential_density(h), expected)
