@@ -87,10 +87,47 @@ def run_job(study, backend, chunk_size: int):
         return wall, summary, job.rows()
 
 
+def wide_agreement(n: int = 300) -> None:
+    """Re-entry with the batch settings against orbit.DEFAULT_SETTINGS, far from Table 3."""
+    from dataclasses import replace
+
+    from idsice_core.atmosphere import SpaceWeather
+    from idsice_core.batch import FAST_HORIZON_S, batch_integrator_settings
+    from idsice_core.orbit import paper_table3_case, propagate_deorbit_batch
+
+    rng = np.random.default_rng(3)
+    base = paper_table3_case()
+    runs = []
+    for _ in range(n):
+        f107 = rng.uniform(70.0, 250.0)
+        perigee = rng.uniform(250e3, 450e3)
+        elements = replace(base.elements, perigee_alt_m=perigee, apogee_alt_m=rng.uniform(max(perigee, 450e3), 800e3),
+                           inclination_rad=np.radians(rng.uniform(0.0, 98.0)), raan_rad=rng.uniform(0, 2 * np.pi),
+                           true_anomaly_rad=rng.uniform(0, 2 * np.pi))
+        runs.append(replace(base, mass_kg=float(np.exp(rng.uniform(np.log(0.5), np.log(20.0)))),
+                            area_m2=float(np.exp(rng.uniform(np.log(4.0), np.log(200.0)))), elements=elements,
+                            space_weather=SpaceWeather(f107=f107, f107a=f107, ap=4.0), max_duration_s=FAST_HORIZON_S))
+    with np.errstate(all="ignore"):
+        ref = propagate_deorbit_batch(runs, record_series=False)
+        fast = propagate_deorbit_batch(runs, batch_integrator_settings(), record_series=False)
+    pairs = np.array([(r.reentry_s / 86400.0, abs(f.reentry_s / r.reentry_s - 1.0)) for r, f in zip(ref, fast) if r.reentry_s and f.reentry_s])
+    same = sum((r.reentry_s is None) == (f.reentry_s is None) for r, f in zip(ref, fast))
+    print(f"wide sample: {len(pairs)} of {n} re-enter within {FAST_HORIZON_S / 86400:g} days, outcome the same for {same}")
+    for lo, hi in ((0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, 2.0)):
+        sel = (pairs[:, 0] >= lo) & (pairs[:, 0] < hi)
+        if sel.any():
+            print(f"  re-entry {lo}-{hi} d: {sel.sum():3d} cases, max |batch/single - 1| {pairs[sel, 1].max():.2e}, "
+                  f"median {np.median(pairs[sel, 1]):.2e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--wide", action="store_true", help="only the batch settings against the defaults on a wide sample")
     args = parser.parse_args()
+    if args.wide:
+        wide_agreement()
+        return
     n_single, n_eval, n_batch, n_pool, n_check = (8, 2, 200, 1600, 10) if args.quick else (20, 5, 1000, 8000, 40)
 
     study = paper_like_study(n_batch)

@@ -290,7 +290,7 @@ def batch_integrator_settings():
 #: set by the horizontal NRLMSIS evaluations (~10 us per node, one per node and step) and
 #: the fixed-point sweeps, and 3 nodes on shorter steps cost 2.2x less: re-entry times
 #: within 2.5e-4 of single evaluation over Table 3-like cases (mass 1.5-2.5 kg, area
-#: 48-80 m^2, perigee 300-360 km, F10.7 70-250), and within 1.2e-3 over a wide sample
+#: 48-80 m^2, perigee 300-360 km, F10.7 70-250), and within 1.4e-3 over a wide sample
 #: (A/m 0.2-400 m^2/kg, perigee 250-450 km, apogee to 800 km, any inclination, re-entries
 #: up to two days); bench/bench_batch.py --wide.
 BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {
