@@ -11,20 +11,26 @@ the next port). The viser share button is off, and nothing here calls out to the
 
 from __future__ import annotations
 
-import argparse
-import logging
-import socket
-import sys
-import threading
-from pathlib import Path
+import os
 
-from fastapi import FastAPI
-from fastapi.staticfiles import StaticFiles
+# As in app.cli: tiny matrices, so one BLAS thread per Python thread (and per refine worker,
+# which inherits the environment); set before numpy is first imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from app.api import create_api_app
-from app.live import LiveSessions
-from app.live import router as live_router
-from app.settings import Settings
+import argparse  # noqa: E402
+import logging  # noqa: E402
+import socket  # noqa: E402
+import sys  # noqa: E402
+import threading  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from fastapi import FastAPI  # noqa: E402
+from fastapi.staticfiles import StaticFiles  # noqa: E402
+
+from app.api import create_api_app  # noqa: E402
+from app.live import LiveSessions  # noqa: E402
+from app.live import router as live_router  # noqa: E402
+from app.settings import Settings  # noqa: E402
 
 #: The dashboard's files (index.html, JS, CSS, vendored libraries).
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"

@@ -170,7 +170,7 @@
     const a = Math.abs(Number(x));
     return a !== 0 && (a < 1e-3 || a >= 1e6) ? Number(x).toExponential(d - 1) : Number(x).toPrecision(d);
   }
-  const tick = (u, vals) => vals.map((v) => (v == null ? "" : fmt(v, 3).replace(/\.?0+(e|$)/, "$1")));
+  const axisTicks = (u, vals) => vals.map((v) => (v == null ? "" : fmt(v, 3).replace(/\.?0+(e|$)/, "$1")));
   const fmtVec = (v, d = 3) => (v == null ? "–" : v.map((x) => fmt(x, d)).join(", "));
   function fmtDuration(s) {
     if (s == null) return "none in the run";
@@ -271,7 +271,7 @@
     const opts = {
       width, height: 220, series,
       scales: { x: { time: false }, y: yRange ? { range: yRange } : {} },
-      axes: [{ label: xLabel, size: 40, values: tick }, { label: yLabel, size: 70, values: tick }],
+      axes: [{ label: xLabel, size: 40, values: axisTicks }, { label: yLabel, size: 70, values: axisTicks }],
       legend: { live: false },
     };
     if (p.chart) p.chart.destroy();
