@@ -51,7 +51,7 @@ from idsice_core import evaluate as ev
 from idsice_core.environment import cd_face_on_profile
 from idsice_core.errors import IdsiceError
 from idsice_core.frame import frame_check
-from idsice_core.scenario import FrameSpec, Scenario
+from idsice_core.scenario import FrameSpec, Scenario, SpacecraftSpec
 
 from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
 
@@ -126,7 +126,9 @@ REFINE_INPUTS = {
     "deorbit": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
     "lifetime": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
     "track": ("spacecraft", "surface", "environment", "orbit", "deorbit"),
-    "authority": ("spacecraft", "surface", "environment", "attitude.altitude_km"),
+    # Fig. 14 is drawn for the unscaled design: the sail scale only moves the current point.
+    "authority": (*(f"spacecraft.{name}" for name in SpacecraftSpec.model_fields if name != "sail_scale"),
+                  "surface", "environment", "attitude.altitude_km"),
 }
 GEOMETRY_INPUTS = ("spacecraft", "frame.tube_inner_radius_m", "frame.wall_thickness_m")
 
@@ -502,19 +504,21 @@ def _failure(part: str, exc: Exception) -> str:
 
 
 def authority_curve(scenario: Scenario) -> dict:
-    """Fig. 14: maximum torque per axis and Eq. (38) against sail scale, for the unscaled design."""
+    """Fig. 14: maximum torque per axis and Eq. (38) against sail scale, for the unscaled design.
+
+    The curve does not depend on the scenario's own sail scale; the page marks the current
+    design with the sizing's maximum torque.
+    """
     from idsice_core import authority
 
     base = scenario.model_copy(update={"spacecraft": scenario.spacecraft.model_copy(update={"sail_scale": 1.0})})
     config = ev.configuration(base)
     surface = ev.surface_model(scenario)
     flow = ev.flow_at(scenario, 1e3 * scenario.attitude.altitude_km, surface)
-    scales = np.unique(np.append(FIG14_SCALES, scenario.spacecraft.sail_scale))
-    curve = authority.torque_vs_sail_scale(config, flow, surface, scales)
+    curve = authority.torque_vs_sail_scale(config, flow, surface, FIG14_SCALES)
     return {
         "sail_scale": curve.scales.tolist(), "area_m2": curve.area_m2.tolist(),
         "max_torque_Nm": curve.max_torque_Nm.tolist(), "eq38_Nm": curve.eq38_Nm.tolist(),
-        "current_scale": scenario.spacecraft.sail_scale,
     }
 
 

@@ -128,8 +128,8 @@
       const r = await postJSON(`/live/sessions/${session.session_id}/update`, { seq: mySeq, scenario: state.scenario, view: state.view });
       if (!r.stale && mySeq > shownSeq) {
         shownSeq = mySeq;
-        renderUpdate(r);
         setStatus(`updated in ${r.server_ms.toFixed(1)} ms (server)`);
+        renderUpdate(r);
         document.body.dataset.shownSeq = String(mySeq);
       }
     } catch (e) {
@@ -186,6 +186,22 @@
 
   function renderUpdate(r) {
     const s = r.sizing;
+    if (s) renderSizing(s);
+    const a = r.attitude_linear;
+    if (a) setMetric("settle_linear", a.linear_settle_s == null ? "not settled" : `${a.linear_settle_s.toFixed(1)} s`);
+    else setMetric("settle_linear", "unavailable");
+    linear = a || null;
+    fig8 = r.fig8 || null;
+    drawAttitudePlots();
+    drawFig8();
+    drawFig14();
+    setPlayback(r.playback);
+    const errs = Object.values(r.errors || {});
+    if (errs.length) setStatus(errs.join("; "), true);
+  }
+
+  function renderSizing(s) {
+    sizing = s;
     setMetric("inertia_geometry", fmtVec(s.inertia_geometry_kgm2));
     setMetric("inertia_used", fmtVec(s.inertia_used_kgm2));
     setMetric("sail_area", `${fmt(s.sail_area_m2, 4)} m²`);
@@ -200,17 +216,9 @@
     setMetric("frame_deflection", `${fmt(f.deflection_m * 1000, 3)} / ${fmt(f.allowable_deflection_m * 1000, 3)} mm`);
     setMetric("frame_stress", `${fmt(f.stress_Pa / 1e6, 3)} / ${fmt(f.allowable_stress_Pa / 1e6, 3)} MPa`);
     setMetric("frame_governing", f.governing);
-    const a = r.attitude_linear;
-    if (a) setMetric("settle_linear", a.linear_settle_s == null ? "not settled" : `${a.linear_settle_s.toFixed(1)} s`);
-    else setMetric("settle_linear", "unavailable");
-    linear = a || null;
-    fig8 = r.fig8;
-    drawAttitudePlots();
-    drawFig8();
-    setPlayback(r.playback);
   }
 
-  let linear = null, closed = null, deorbit = null, fig8 = null, authority = null;
+  let linear = null, closed = null, deorbit = null, fig8 = null, authority = null, sizing = null;
   function renderRefine(r) {
     if (r.attitude) {
       const a = r.attitude;
@@ -256,7 +264,7 @@
     plots[key] = { div, title, chart: null, data: null, labels: null };
   }
 
-  function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null } = {}) {
+  function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null, pointsFrom = null } = {}) {
     const p = plots[key];
     p.data = data;
     p.labels = [xLabel, ...labels];
@@ -265,8 +273,9 @@
     const width = Math.max(260, p.div.clientWidth - 12);
     const series = [{ label: xLabel }, ...labels.map((l, i) => ({
       label: l, stroke: COLORS[i % COLORS.length], width: 1.5, spanGaps: true,
-      dash: dashedFrom != null && i >= dashedFrom ? [6, 4] : undefined,
-      points: { show: false },
+      dash: dashedFrom != null && i >= dashedFrom && (pointsFrom == null || i < pointsFrom) ? [6, 4] : undefined,
+      points: pointsFrom != null && i >= pointsFrom ? { show: true, size: 9 } : { show: false },
+      ...(pointsFrom != null && i >= pointsFrom ? { paths: () => null } : {}),
     }))];
     const opts = {
       width, height: 220, series,
@@ -329,8 +338,14 @@
   function drawFig14() {
     if (!authority) return;
     const a = authority;
-    draw("fig14", "total sail area (m²)", "max torque (N m)", ["Mx max", "My max", "Mz max", "Eq. 38 (yaw)"],
-      [a.area_m2, column(a.max_torque_Nm, 0), column(a.max_torque_Nm, 1), column(a.max_torque_Nm, 2), a.eq38_Nm], { dashedFrom: 3 });
+    const parts = [[a.area_m2, column(a.max_torque_Nm, 0), column(a.max_torque_Nm, 1), column(a.max_torque_Nm, 2), a.eq38_Nm]];
+    const labels = ["Mx max", "My max", "Mz max", "Eq. 38 (yaw)"];
+    if (sizing) {
+      parts.push([[sizing.sail_area_m2], [Math.max(...sizing.max_torque_Nm)]]);
+      labels.push("this design (largest axis)");
+    }
+    draw("fig14", "total sail area (m²)", "max torque (N m)", labels, parts.length > 1 ? uPlot.join(parts) : parts[0],
+      { dashedFrom: 3, pointsFrom: 4 });
   }
 
   function download(name, blob) {
