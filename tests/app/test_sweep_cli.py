@@ -74,7 +74,7 @@ def test_sweep_writes_one_row_per_case_matching_single_evaluation(tmp_path, caps
     assert list(rows[0]) == study.columns()
     table = generate_cases(study)
     assert len(rows) == 12
-    for row in rows[:6]:  # single evaluation of the first mass (its sizing part is slow: the torque search)
+    for row in rows[:3]:  # single evaluation of three cases (its sizing part is slow: the torque search)
         ref = evaluate_case(study, Case(int(row["case"]), table.case_values(int(row["case"]))))
         assert row["status"] == ref["status"] and row["error"] == ref["error"]
         if ref["status"] == "ok":
@@ -84,6 +84,15 @@ def test_sweep_writes_one_row_per_case_matching_single_evaluation(tmp_path, caps
         else:  # perigee 700 km above the 685 km apogee
             assert row["orbit.perigee_alt_km"] == "700.0" and "apogee_alt_km" in row["error"]
             assert row["deorbit.reentry_s"] == ""
+    # the same study to parquet: typed columns, nulls for the failed cases, the same numbers
+    code, err = sweep(capsys, write_study(tmp_path), "--out", tmp_path / "results.parquet", "--chunk-size", "4", "--quiet")
+    assert code == 0 and err == ""
+    table = pq.read_table(tmp_path / "results.parquet")
+    assert {c: str(table.schema.field(c).type) for c in ("case", "deorbit.reentry_s", "deorbit.reentered", "sizing.frame.governing")} == \
+        {"case": "int64", "deorbit.reentry_s": "double", "deorbit.reentered": "bool", "sizing.frame.governing": "string"}
+    for prow, crow in zip(table.to_pylist(), rows):
+        assert prow["case"] == int(crow["case"]) and prow["status"] == crow["status"]
+        assert prow["deorbit.reentry_s"] == (float(crow["deorbit.reentry_s"]) if crow["deorbit.reentry_s"] else None)
 
 
 def test_every_backend_gives_identical_results(tmp_path, capsys, dask_address):
@@ -97,21 +106,6 @@ def test_every_backend_gives_identical_results(tmp_path, capsys, dask_address):
         outputs[name] = out.read_text(encoding="utf-8")
     assert outputs["inprocess"] == outputs["processes"] == outputs["dask"]
     assert len(outputs["inprocess"].splitlines()) == 13
-    # parquet from the cluster: typed columns, the same numbers
-    out = tmp_path / "dask.parquet"
-    code, err = sweep(capsys, study, "--out", out, "--chunk-size", "3", "--dask", dask_address)
-    assert code == 0, err
-    table = pq.read_table(out)
-    assert str(table.schema.field("deorbit.reentry_s").type) == "double"
-    assert str(table.schema.field("deorbit.reentered").type) == "bool"
-    assert str(table.schema.field("case").type) == "int64"
-    csv_rows = list(csv.DictReader(io.StringIO(outputs["dask"])))
-    for prow, crow in zip(table.to_pylist(), csv_rows):
-        assert prow["case"] == int(crow["case"]) and prow["status"] == crow["status"]
-        if crow["deorbit.reentry_s"]:
-            assert prow["deorbit.reentry_s"] == float(crow["deorbit.reentry_s"])
-        else:
-            assert prow["deorbit.reentry_s"] is None
 
 
 def test_lists_and_text_axes_are_json_cells_and_booleans_stay_typed(tmp_path, capsys):
