@@ -104,6 +104,25 @@ def main() -> int:
             invalid = {"attitude": {"duration_s": 1e9}}
             summarise("POST /evaluate invalid (422): server time", time_endpoint(client, "post", "/api/v1/evaluate", invalid, args.repeats, 422)[0])
 
+    # The same load for both: alternate requests between an in-process and a pooled server.
+    pooled_workers = max(args.workers)
+    if pooled_workers > 0:
+        with tempfile.TemporaryDirectory() as store, \
+                TestClient(create_api_app(Settings(store_dir=store))) as serial, \
+                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=pooled_workers))) as pooled:
+            for _ in range(max(2, pooled_workers)):
+                serial.post("/api/v1/evaluate", json=body)
+                pooled.post("/api/v1/evaluate", json=body)
+            times = {"serial": [], "pooled": []}
+            for _ in range(args.repeats):
+                times["serial"].append(time_endpoint(serial, "post", "/api/v1/evaluate", body, 1)[0][0])
+                times["pooled"].append(time_endpoint(pooled, "post", "/api/v1/evaluate", body, 1)[0][0])
+            print()
+            summarise("interleaved: in the request thread", times["serial"], 300.0)
+            summarise(f"interleaved: {pooled_workers} worker processes", times["pooled"], 300.0)
+            ratio = statistics.median(p / q for p, q in zip(times["pooled"], times["serial"]))
+            print(f"interleaved: median ratio workers / request thread = {ratio:.2f}")
+
     print()
     parts: dict[str, list[float]] = {p: [] for p in core.PARTS}
     totals = []
