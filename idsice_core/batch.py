@@ -40,7 +40,8 @@ from .atmosphere import exponential, nrlmsis
 from .environment import circular_speed
 from .errors import IdsiceError
 from .scenario import Scenario, describe_errors
-from .study import Study, apply_updates, output_part
+from .study import Study, output_part
+from .study import case_scenario as study_case_scenario
 
 OK, FAILED = "ok", "failed"
 
@@ -84,7 +85,7 @@ def _row(study: Study, case: Case, status: str, error: str, outputs: dict[str, A
 
 def case_scenario(study: Study, case: Case, base: dict | None = None) -> Scenario:
     """The validated scenario of ``case`` (raises ``pydantic.ValidationError``)."""
-    return Scenario.model_validate(apply_updates(study.base.to_json_dict() if base is None else base, case.updates))
+    return study_case_scenario(study, case.updates, base)
 
 
 def evaluate_case(study: Study, case: Case, base: dict | None = None) -> dict:
