@@ -266,10 +266,18 @@
 
   function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null, pointsFrom = null } = {}) {
     const p = plots[key];
+    const names = [xLabel, ...labels];
+    const signature = JSON.stringify([names, dashedFrom, pointsFrom, data]);
+    if (p.chart && signature === p.signature) return; // same picture: nothing to redraw
+    p.signature = signature;
     p.data = data;
-    p.labels = [xLabel, ...labels];
     p.div.dataset.points = String(data[0].length);
     p.div.dataset.version = String((Number(p.div.dataset.version) || 0) + 1);
+    if (p.chart && JSON.stringify(p.labels) === JSON.stringify(names)) {
+      p.chart.setData(data); // same series: new values only
+      return;
+    }
+    p.labels = names;
     const width = Math.max(260, p.div.clientWidth - 12);
     const series = [{ label: xLabel }, ...labels.map((l, i) => ({
       label: l, stroke: COLORS[i % COLORS.length], width: 1.5, spanGaps: true,
