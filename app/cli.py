@@ -136,7 +136,7 @@ def _vec(values, fmt: str = "{:.4g}") -> str:
 def _duration(seconds: float | None) -> str:
     if seconds is None:
         return "none"
-    if seconds < 600:
+    if seconds < 3600:
         return f"{seconds:.1f} s"
     if seconds < 2 * 86400:
         return f"{seconds / 3600:.2f} h"
