@@ -172,3 +172,53 @@ def test_update_draws_only_the_sessions_viewer(baseline_json):
             loop.close()
     finally:
         hub.server.stop()
+
+
+def test_playback_frames_follow_the_recorded_runs(baseline_json):
+    """Deployment, AC and Earth-view playback draw what the core computed, at the asked time."""
+    from tests.app.test_viewer import _open_viewer
+
+    import viser.transforms as vtf
+
+    from app.viewer.geometry import FRAME_CIRCLE_AT
+    from app.viewer.playback import DEPLOY_DURATION_S
+    from app.viewer.scene import EARTH_VIEW_UNIT_M, body_to_orbit_wxyz
+
+    hub = start_viewer("127.0.0.1", 0)
+    try:
+        with TestClient(create_app(viewer=hub)) as c:
+            sid = _session(c)
+            loop = asyncio.new_event_loop()
+            ws = loop.run_until_complete(_open_viewer(hub.port, sid))
+            assert hub.wait_for_viewer(sid)
+            (scene,) = hub.scenes(sid)
+            c.post(f"/live/sessions/{sid}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "DEPLOY"}})
+            # Deployment: at FRAME_CIRCLE_AT of the animation the frame is a circle of the frame's perimeter.
+            c.post(f"/live/sessions/{sid}/frame", json={"seq": 1, "view": {"mode": "DEPLOY", "t_s": FRAME_CIRCLE_AT * DEPLOY_DURATION_S}})
+            circle_radius = 2 * (8.0 + 8.1) / (2 * np.pi)
+            tube = np.asarray(scene.tube.vertices, float)  # what viser holds for this viewer
+            distance = np.linalg.norm(tube, axis=1)
+            assert scene.last_frame.deploy_progress == pytest.approx(FRAME_CIRCLE_AT)
+            assert circle_radius - 0.031 < distance.min() and distance.max() < circle_radius + 0.031  # tube radius 0.03 m drawn
+            refined = c.post(f"/live/sessions/{sid}/refine", json={"seq": 0, "scenario": baseline_json,
+                                                                    "parts": ["attitude", "deorbit", "track"]}).json()
+            assert refined["errors"] == {} and refined["stale"] is False
+            # AC at t = 100 s with the attitude drawn x10: the body frame is the recorded Euler angles x10.
+            series = refined["attitude"]["series"]
+            view = {"mode": "AC", "t_s": 100.0, "exaggeration": 10.0}
+            body = c.post(f"/live/sessions/{sid}/frame", json={"seq": 2, "view": view}).json()
+            assert body["playback"]["duration_s"] == pytest.approx(series["t_s"][-1])
+            euler = np.radians([np.interp(100.0, series["t_s"], np.array(series["euler_deg"])[:, j]) for j in range(3)])
+            np.testing.assert_allclose(np.abs(scene.sat.wxyz @ body_to_orbit_wxyz(10 * euler)), 1.0, atol=1e-9)
+            deltas = np.radians([np.interp(100.0, series["t_s"], np.array(series["deltas_deg"])[:, k]) for k in range(8)])
+            np.testing.assert_allclose(scene.motors[0].wxyz, vtf.SO3.from_z_radians(deltas[0]).wxyz, atol=1e-9)
+            # Earth view: the marker sits on the trajectory, below the start's apogee radius and above the ground.
+            reentry = refined["deorbit"]["reentry_s"]
+            c.post(f"/live/sessions/{sid}/frame", json={"seq": 3, "view": {"mode": "DO", "view": "orbit", "t_s": reentry / 2}})
+            assert scene.earth.visible and not scene.orbit.visible
+            r_km = np.linalg.norm(scene.marker.position) * EARTH_VIEW_UNIT_M / 1e3
+            assert 6378.137 + 100 < r_km < 6378.137 + 685 + 1
+            loop.run_until_complete(ws.close())
+            loop.close()
+    finally:
+        hub.server.stop()
