@@ -4,6 +4,9 @@
 e.g. ``~/.local/share/idsice/scenarios`` on Linux); ``IDSICE_HOST``, ``IDSICE_PORT`` and
 ``IDSICE_VIEWER_PORT`` set where ``idsice serve`` listens; ``IDSICE_EVALUATE_WORKERS`` the number of
 worker processes for ``POST /evaluate`` (``idsice serve`` defaults it to one per core, at most 3).
+Batch studies: ``IDSICE_STUDIES_DIR`` (default ``studies`` beside the scenario store),
+``IDSICE_STUDY_WORKERS`` (worker processes; default one per CPU, 1 runs in the server process)
+and ``IDSICE_DASK_ADDRESS`` (a Dask scheduler, ``tcp://HOST:PORT``, instead of local workers).
 """
 
 from __future__ import annotations
@@ -33,3 +36,6 @@ class Settings(BaseSettings):
         0, ge=0, le=16,
         description="worker processes that run the parts of POST /evaluate side by side; 0 = in the request's thread",
     )
+    studies_dir: Path | None = Field(None, description="directory of batch-study jobs; None = 'studies' beside store_dir")
+    study_workers: int | None = Field(None, ge=1, le=256, description="worker processes for batch studies; None = one per CPU")
+    dask_address: str | None = Field(None, description="Dask scheduler for batch studies, tcp://HOST:PORT; None = local workers")

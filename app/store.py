@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 
+from app.atomic import write_atomic
 from idsice_core.errors import IdsiceError
 from idsice_core.scenario import Scenario, load_scenario
 
@@ -54,19 +54,7 @@ class ScenarioStore:
         target = self.path_of(scenario_id)
         if target.exists():
             return scenario_id
-        self.directory.mkdir(parents=True, exist_ok=True)
-        data = (scenario.to_json() + "\n").encode("utf-8")
-        fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".tmp-", suffix=".json")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                handle.write(data)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        self._fsync_directory()
+        write_atomic(target, (scenario.to_json() + "\n").encode("utf-8"))
         return scenario_id
 
     def load(self, scenario_id: str) -> Scenario:
@@ -89,16 +77,3 @@ class ScenarioStore:
         if not self.directory.is_dir():
             return []
         return sorted(p.stem for p in self.directory.glob("*.json") if ID_PATTERN.fullmatch(p.stem))
-
-    def _fsync_directory(self) -> None:
-        """Make the rename durable (POSIX); a no-op where directories cannot be opened."""
-        try:
-            fd = os.open(self.directory, os.O_RDONLY)
-        except OSError:
-            return
-        try:
-            os.fsync(fd)
-        except OSError:
-            pass
-        finally:
-            os.close(fd)

@@ -12,13 +12,14 @@
 Jobs run in one background thread per application (so jobs queue rather than compete),
 independent of the request that started them: a client that disconnects does not stop its
 job. Each job lives in its own directory (:class:`app.batch.runner.StudyJob`) under
-``<store_dir>/../studies`` (or ``settings.studies_dir`` if the settings define it), written
+``settings.studies_dir`` (default ``studies`` beside the scenario store), written
 atomically, so results survive the server; a job found ``running`` at start-up is shown as
 ``interrupted`` and can be resumed.
 
-The backend is chosen by the environment: ``IDSICE_STUDY_WORKERS`` (worker processes,
-default the number of CPUs; 1 runs in the server process) and ``IDSICE_DASK_ADDRESS``
-(``tcp://HOST:PORT`` of a Dask scheduler, or ``local``), never by the client.
+The backend is chosen by the server's settings (:class:`app.settings.Settings`):
+``IDSICE_STUDY_WORKERS`` (worker processes, default the number of CPUs; 1 runs in the
+server process) and ``IDSICE_DASK_ADDRESS`` (``tcp://HOST:PORT`` of a Dask scheduler, or
+``local``), never by the client.
 """
 
 from __future__ import annotations
@@ -51,9 +52,8 @@ _ACTIVE = ("queued", "running")
 
 
 def studies_directory(settings) -> Path:
-    """Where study jobs are kept: ``settings.studies_dir`` if defined, else beside the scenario store."""
-    explicit = getattr(settings, "studies_dir", None)
-    return Path(explicit) if explicit else Path(settings.store_dir).parent / "studies"
+    """Where study jobs are kept: ``settings.studies_dir``, by default ``studies`` beside the scenario store."""
+    return Path(settings.studies_dir) if settings.studies_dir else Path(settings.store_dir).parent / "studies"
 
 
 class StudyJobs:
@@ -69,9 +69,9 @@ class StudyJobs:
         self._mark_orphans()
 
     @classmethod
-    def from_environment(cls, directory: Path) -> "StudyJobs":
-        workers = os.environ.get("IDSICE_STUDY_WORKERS")
-        return cls(directory, workers=int(workers) if workers else None, dask=os.environ.get("IDSICE_DASK_ADDRESS") or None)
+    def from_settings(cls, settings) -> "StudyJobs":
+        """Jobs kept in :func:`studies_directory`, run as ``settings.study_workers`` / ``dask_address`` say."""
+        return cls(studies_directory(settings), workers=settings.study_workers, dask=settings.dask_address)
 
     def _mark_orphans(self) -> None:
         for job_id in self.ids():
@@ -164,7 +164,7 @@ def get_jobs(request: Request) -> StudyJobs:
         with _CREATE_LOCK:
             jobs = getattr(state, "study_jobs", None)
             if jobs is None:
-                jobs = StudyJobs.from_environment(studies_directory(state.settings))
+                jobs = StudyJobs.from_settings(state.settings)
                 state.study_jobs = jobs
     return jobs
 

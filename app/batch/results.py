@@ -15,46 +15,12 @@ import csv
 import io
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from app.atomic import fsync_directory, write_atomic
+
 FORMATS = ("csv", "parquet")
-
-
-def fsync_directory(directory: Path) -> None:
-    """Make a rename in ``directory`` durable (a no-op where directories cannot be opened)."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: str | os.PathLike, data: bytes | None = None, *, writer=None) -> Path:
-    """Write ``data`` (or call ``writer(binary_file)``) to ``path`` atomically: tmp + fsync + rename."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".tmp-{target.name}-")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            if writer is not None:
-                writer(handle)
-            else:
-                handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    fsync_directory(target.parent)
-    return target
 
 
 def write_json_atomic(path: str | os.PathLike, obj) -> Path:
