@@ -222,3 +222,16 @@ def test_playback_frames_follow_the_recorded_runs(baseline_json):
             loop.close()
     finally:
         hub.server.stop()
+
+
+def test_viewer_share_button_is_off_and_binds_loopback():
+    from viser._messages import ThemeConfigurationMessage
+
+    hub = start_viewer("127.0.0.1", 0)
+    try:
+        assert hub.server.get_host() == "127.0.0.1"
+        # The theme message viser replays to every client (its persistent broadcast buffer).
+        sent = [m for m in hub.server._websock_server._broadcast_buffer.message_from_id.values() if isinstance(m, ThemeConfigurationMessage)]
+        assert sent and sent[-1].show_share_button is False
+    finally:
+        hub.server.stop()
