@@ -170,7 +170,12 @@
     const a = Math.abs(Number(x));
     return a !== 0 && (a < 1e-3 || a >= 1e6) ? Number(x).toExponential(d - 1) : Number(x).toPrecision(d);
   }
-  const axisTicks = (u, vals) => vals.map((v) => (v == null ? "" : fmt(v, 3).replace(/\.?0+(e|$)/, "$1")));
+  const axisTicks = (u, vals) => vals.map((v) => {
+    if (v == null) return "";
+    const a = Math.abs(v);
+    if (a !== 0 && (a < 1e-3 || a >= 1e6)) return v.toExponential(1).replace(".0e", "e");
+    return String(Number(v.toPrecision(6)));
+  });
   const fmtVec = (v, d = 3) => (v == null ? "–" : v.map((x) => fmt(x, d)).join(", "));
   function fmtDuration(s) {
     if (s == null) return "none in the run";
