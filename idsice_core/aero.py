@@ -75,27 +75,25 @@ def speed_ratio(speed_m_s, temperature_K, mean_molecular_mass_kg):
     return u / np.sqrt(2.0 * K_BOLTZMANN * t / m)
 
 
-def normal_coefficient(x, s, tw_over_t, sigma_n):
-    """Cn(x) = pn / q of one face (Eq. 11), vectorised over x = s sin(alpha)."""
+def _normal_terms(x, tw_over_t, sigma_n):
+    """Pieces of Eq. (11)'s pn: Cn s^2 = (a x + b) e + (c (1/2 + x^2) + d x) p."""
     x = np.asarray(x, float)
-    e = np.exp(-x * x)
-    p = 1.0 + erf(x)
     a = (2.0 - sigma_n) / SQRT_PI
     b = 0.5 * sigma_n * np.sqrt(tw_over_t)
     c = 2.0 - sigma_n
     d = 0.5 * sigma_n * np.sqrt(math.pi * tw_over_t)
+    return x, np.exp(-x * x), 1.0 + erf(x), a, b, c, d
+
+
+def normal_coefficient(x, s, tw_over_t, sigma_n):
+    """Cn(x) = pn / q of one face (Eq. 11), vectorised over x = s sin(alpha)."""
+    x, e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
     return ((a * x + b) * e + (c * (0.5 + x * x) + d * x) * p) / (s * s)
 
 
 def normal_coefficient_derivative(x, s, tw_over_t, sigma_n):
-    """dCn/dx, the analytic derivative of :func:`normal_coefficient`."""
-    x = np.asarray(x, float)
-    e = np.exp(-x * x)
-    p = 1.0 + erf(x)
-    a = (2.0 - sigma_n) / SQRT_PI
-    b = 0.5 * sigma_n * np.sqrt(tw_over_t)
-    c = 2.0 - sigma_n
-    d = 0.5 * sigma_n * np.sqrt(math.pi * tw_over_t)
+    """dCn/dx, the analytic derivative of :func:`normal_coefficient` (e' = -2 x e, p' = 2 e / sqrt(pi))."""
+    x, e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
     return (a * e - 2.0 * x * (a * x + b) * e + (2.0 * c * x + d) * p + (c * (0.5 + x * x) + d * x) * 2.0 * e / SQRT_PI) / (s * s)
 
 
