@@ -160,6 +160,7 @@ class LiveSession:
     view: ViewState = field(default_factory=ViewState)
     attitude: AttitudePlayback | None = None
     deorbit: DeorbitPlayback | None = None
+    frame_ok: bool | None = None
     last_used: float = field(default_factory=time.monotonic)
 
     def admit(self, seq: int) -> bool:
@@ -317,7 +318,8 @@ class LiveSessions:
         view = session.view
         frame = frame_for(view.mode, ev.configuration(session.scenario), view.t_s, view=view.view, attitude=session.attitude,
                           deorbit=session.deorbit, exaggeration=view.exaggeration,
-                          tube_radius_m=session.scenario.frame.tube_inner_radius_m + session.scenario.frame.wall_thickness_m)
+                          tube_radius_m=session.scenario.frame.tube_inner_radius_m + session.scenario.frame.wall_thickness_m,
+                          frame_ok=session.frame_ok)
         self.hub.show(session.session_id, frame)
 
 
@@ -428,6 +430,7 @@ def update(session_id: str, body: UpdateIn, request: Request) -> dict:
         if session.scenario is None or session.scenario != scenario:
             session.scenario_seq = body.seq
         session.scenario, session.view = scenario, body.view
+        session.frame_ok = out["sizing"]["frame"]["ok"] if "sizing" in out else None
         if geometry_changed:
             session.attitude = None  # a recorded run of another design must not be played back on this one
         t0 = time.perf_counter()

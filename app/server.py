@@ -22,6 +22,7 @@ import logging  # noqa: E402
 import socket  # noqa: E402
 import sys  # noqa: E402
 import threading  # noqa: E402
+from contextlib import asynccontextmanager  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from fastapi import FastAPI  # noqa: E402
@@ -46,6 +47,15 @@ def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
     """
     app = create_api_app(settings)
     app.state.live = LiveSessions(hub=viewer)
+    api_lifespan = app.router.lifespan_context
+
+    @asynccontextmanager
+    async def lifespan(application):
+        async with api_lifespan(application) as state:
+            yield state
+        application.state.live.worker.close()  # the refine worker process ends with the app
+
+    app.router.lifespan_context = lifespan
     app.include_router(live_router)
     # Mounted last: the API, docs and live routes above take precedence over the files.
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")

@@ -79,6 +79,7 @@ def frame_for(
     deorbit: DeorbitPlayback | None = None,
     exaggeration: float = 1.0,
     tube_radius_m: float = 0.025,
+    frame_ok: bool | None = None,
 ) -> SceneFrame:
     """The :class:`SceneFrame` of ``mode`` at playback time ``t_s``.
 
@@ -111,4 +112,4 @@ def frame_for(
     if view == "orbit":
         caption = f"De-orbit: t = {t_s / 3600:.2f} h"
     return SceneFrame(config=config, deltas_rad=np.asarray(deltas, float), euler_rad=euler, deploy_progress=progress,
-                      view=view, caption=caption, tube_radius_m=tube_radius_m, track=track)
+                      view=view, caption=caption, tube_radius_m=tube_radius_m, track=track, frame_ok=frame_ok)

@@ -41,6 +41,7 @@ EARTH_RADIUS_M = 6_371_000.0  # mean radius, for drawing only
 
 _SAIL_COLOR = (235, 196, 80)
 _TUBE_COLOR = (220, 220, 230)
+_TUBE_FAIL_COLOR = (230, 60, 50)
 _MOTOR_COLOR = (60, 60, 70)
 _FLOW_COLOR = (70, 140, 255)
 
@@ -73,7 +74,8 @@ class SceneFrame:
     :mod:`idsice_core.frames`. euler_rad (3,): roll, pitch, yaw of S_b relative to S_o (as
     drawn; already exaggerated if the user asked). deploy_progress: 0 stowed (CS) .. 1
     deployed (see :mod:`app.viewer.geometry`). view: "spacecraft" or "orbit".
-    caption: text shown above the spacecraft (mode and time).
+    caption: text shown above the spacecraft (mode and time). frame_ok: the frame check's
+    verdict (Eqs. 34-37), drawn as the tube's colour (None: not known).
     """
 
     config: Configuration
@@ -84,6 +86,7 @@ class SceneFrame:
     caption: str = ""
     tube_radius_m: float = 0.025
     track: OrbitTrack | None = None
+    frame_ok: bool | None = None
 
 
 def body_to_orbit_wxyz(euler_rad) -> np.ndarray:
@@ -202,6 +205,7 @@ class SatelliteScene:
             self.cubesat.dimensions = (edge, edge, edge)
             radius = max(frame.tube_radius_m, MIN_TUBE_DRAW_RADIUS_M)
             self.tube.vertices = g.tube_vertices(g.frame_centreline(config, frame.deploy_progress), radius).astype(np.float32)
+            self.tube.color = _TUBE_FAIL_COLOR if frame.frame_ok is False else _TUBE_COLOR
             for handle, pos in zip(self.corners, g.frame_corners(config)):
                 handle.position = tuple(pos)
                 handle.visible = square > 0.999

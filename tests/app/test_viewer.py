@@ -204,3 +204,10 @@ def test_each_session_gets_its_own_client_scene():
         loop.close()
     finally:
         srv.stop()
+
+
+def test_frame_tube_turns_red_when_the_frame_check_fails(server, scene):
+    scene.show(frame_for("DO", PAPER, frame_ok=False))
+    assert tuple(scene.tube.color) == (230, 60, 50)
+    scene.show(frame_for("DO", PAPER, frame_ok=True))
+    assert tuple(scene.tube.color) == (220, 220, 230)

@@ -75,6 +75,12 @@ def test_gas_moles_flips_frame_at_the_core_threshold(new_browser, open_dashboard
     assert threshold == pytest.approx(7.4019, rel=1e-4)
     dash = open_dashboard(new_browser())
     badge = dash.page.locator("[data-testid=frame-status]")
+    # The slider (0.01 mol steps) on either side of the threshold, then the number box at +-0.2 %.
+    for position, expected in ((np.floor(threshold * 100) / 100, "FAIL"), (np.ceil(threshold * 100) / 100, "PASS")):
+        dash.set_slider("gas_moles", position)
+        dash.wait_settled()
+        assert badge.inner_text() == expected, position
+        assert float(dash.page.locator("#num-gas_moles").input_value()) == pytest.approx(position)
     for moles, expected in ((threshold * 0.998, "FAIL"), (threshold * 1.002, "PASS"), (threshold * 0.998, "FAIL")):
         dash.set_number("gas_moles", moles)
         dash.wait_settled()
