@@ -56,10 +56,31 @@ def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
         application.state.live.worker.close()  # the refine worker process ends with the app
 
     app.router.lifespan_context = lifespan
+    _serve_docs_offline(app)
     app.include_router(live_router)
     # Mounted last: the API, docs and live routes above take precedence over the files.
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
     return app
+
+
+def _serve_docs_offline(app: FastAPI) -> None:
+    """Serve ``/docs`` with the vendored Swagger UI instead of FastAPI's CDN copy.
+
+    FastAPI's default ``/docs`` page and ``/redoc`` load their scripts from a CDN; the server
+    must work with no internet, so ``/docs`` uses ``static/vendor/swagger-ui`` and ``/redoc``
+    (not vendored) is not offered.
+    """
+    from fastapi.openapi.docs import get_swagger_ui_html
+
+    app.router.routes = [r for r in app.router.routes if getattr(r, "path", None) not in ("/docs", "/redoc")]
+    title, openapi_url, redirect = f"{app.title} API", app.openapi_url, app.swagger_ui_oauth2_redirect_url
+
+    @app.get("/docs", include_in_schema=False)
+    def docs():
+        return get_swagger_ui_html(openapi_url=openapi_url, title=title, oauth2_redirect_url=redirect,
+                                   swagger_js_url="/vendor/swagger-ui/swagger-ui-bundle.js",
+                                   swagger_css_url="/vendor/swagger-ui/swagger-ui.css", swagger_favicon_url="data:,",
+                                   swagger_ui_parameters={"validatorUrl": None})
 
 
 class PortInUseError(RuntimeError):

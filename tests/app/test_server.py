@@ -61,7 +61,13 @@ def test_dashboard_and_assets_are_served_locally(client):
     for path in [STATIC_DIR / "index.html", STATIC_DIR / "dashboard.js", STATIC_DIR / "dashboard.css"]:
         assert not re.search(r"https?://(?!\$\{)", path.read_text()), path.name
     assert client.get("/api/v1/health").status_code == 200
-    assert client.get("/docs").status_code == 200
+    # The API docs use the vendored Swagger UI, not a CDN.
+    docs = client.get("/docs")
+    assert docs.status_code == 200 and "/vendor/swagger-ui/swagger-ui-bundle.js" in docs.text
+    assert not re.search(r"(src|href)=[\"']https?://", docs.text)
+    assert client.get("/vendor/swagger-ui/swagger-ui-bundle.js").status_code == 200
+    assert client.get("/redoc").status_code == 404
+    assert client.get("/openapi.json").json()["info"]["title"] == "IDSICE"
 
 
 def test_update_returns_the_core_numbers(client, baseline_json):

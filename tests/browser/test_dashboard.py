@@ -196,3 +196,16 @@ def test_plot_exports(new_browser, open_dashboard):
         dash.page.click("#plot-fig8 [data-export=png]")
     assert info.value.suggested_filename == "fig8-cd-altitude.png"
     assert open(info.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_api_docs_render_offline(new_browser, server_url):
+    page = new_browser().new_page()
+    urls, errors = [], []
+    page.on("request", lambda r: urls.append(r.url))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(server_url + "/docs")
+    page.wait_for_selector(".opblock-summary-path", timeout=60_000)  # Swagger UI drew the operations
+    paths = page.locator(".opblock-summary-path").all_inner_texts()
+    assert "/api/v1/evaluate" in paths and "/live/sessions/{session_id}/update" in paths
+    assert {urlparse(u).hostname for u in urls if not u.startswith("data:")} == {"127.0.0.1"}
+    assert errors == []
