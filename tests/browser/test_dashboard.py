@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from urllib.parse import urlparse
 
 import numpy as np
 import pytest
 
+from app.viewer.playback import DEPLOY_DURATION_S
 from idsice_core import evaluate as ev
 from idsice_core.frame import frame_check
 from idsice_core.scenario import baseline_scenario
@@ -67,6 +69,22 @@ def test_q_angle_changes_settle_time_and_euler_plot(new_browser, open_dashboard)
     assert after_card == f"{expected:.1f} s"
     assert float(dash.page.locator("#num-q_angle").input_value()) == 100.0
 
+    # Stale results: a burst of moves; the shown states only ever move forward, and the last one wins.
+    dash.page.evaluate("""() => {
+        window.__shown = [];
+        new MutationObserver(() => window.__shown.push(Number(document.body.dataset.shownSeq)))
+            .observe(document.body, {attributes: true, attributeFilter: ["data-shown-seq"]});
+        const el = document.querySelector("#ctl-q_angle");
+        for (const v of [-2, 1.5, -1, 0.7, 2.5, -0.5, 3]) { el.value = String(v); el.dispatchEvent(new Event("input")); }
+    }""")
+    dash.wait_settled()
+    shown = dash.page.evaluate("window.__shown")
+    assert shown == sorted(shown) and len(set(shown)) == len(shown) and shown[-1] == dash.page.evaluate("window.idsice.seq()")
+    weights = case.weights.__class__(q_angle=1000.0, q_rate=case.weights.q_rate, r=case.weights.r)
+    last = linear_response(case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s,
+                           duration_s=case.duration_s, step_s=case.control_period_s, weights=weights).settle_s
+    assert dash.metric("settle_linear") == f"{last:.1f} s"
+
 
 def test_gas_moles_flips_frame_at_the_core_threshold(new_browser, open_dashboard):
     scenario = baseline_scenario()
@@ -96,6 +114,19 @@ def test_do_mode_changes_the_rendered_3d_canvas(new_browser, open_dashboard):
     dash.wait_settled()
     after = dash.stable_viewer_pixels()
     assert changed_fraction(before, after) > 0.01  # the sails turned face-on
+    # Playback: the deployment plays, then holds when paused.
+    dash.page.select_option("#ctl-mode", "DEPLOY")
+    dash.wait_settled()
+    assert dash.viewer_status()["viewer_captions"] == ["Deployment CS -> OF: 0 %"]
+    dash.page.click("[data-testid=btn-play]")
+    dash.page.wait_for_function("window.idsice.state().view.t_s > 2")
+    dash.page.click("[data-testid=btn-play]")
+    held = dash.page.evaluate("window.idsice.state().view.t_s")
+    deadline = time.monotonic() + 10
+    while dash.viewer_status()["viewer_captions"] != [f"Deployment CS -> OF: {100 * held / DEPLOY_DURATION_S:.0f} %"] and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert dash.viewer_status()["viewer_captions"] == [f"Deployment CS -> OF: {100 * held / DEPLOY_DURATION_S:.0f} %"]
+    assert dash.page.evaluate("window.idsice.state().view.t_s") == held
 
 
 def _controls(dash) -> dict:
