@@ -69,7 +69,7 @@ class ViewerHub:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         session = session_of(websocket_path(self.server, client))
-        scene = SatelliteScene(client.scene, self._default.config, atomic=client.atomic)
+        scene = SatelliteScene(client.scene, self._default.config, atomic=client.atomic, camera=client.camera)
         with self._connected:
             self._client_session[client.client_id] = session
             if session is not None:

@@ -112,4 +112,5 @@ def frame_for(
     if view == "orbit":
         caption = f"De-orbit: t = {t_s / 3600:.2f} h"
     return SceneFrame(config=config, deltas_rad=np.asarray(deltas, float), euler_rad=euler, deploy_progress=progress,
-                      view=view, caption=caption, tube_radius_m=tube_radius_m, track=track, frame_ok=frame_ok)
+                      view=view, caption=caption, tube_radius_m=tube_radius_m, track=track, frame_ok=frame_ok,
+                      close_up=(mode == "CS" and view == "spacecraft"))

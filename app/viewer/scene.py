@@ -46,9 +46,10 @@ _MOTOR_COLOR = (60, 60, 70)
 _FLOW_COLOR = (70, 140, 255)
 
 #: (position, look_at) of the initial camera, in viser's world frame. It frames both the
-#: spacecraft (8 m sails) and the Earth view (radius 6.4 units), so the view never moves the
-#: camera (setting a client's camera while it connects left its canvas blank in viser 1.1.1).
+#: spacecraft (8 m sails) and the Earth view (radius 6.4 units).
 SPACECRAFT_CAMERA = ((11.0, -9.0, 5.5), (0.0, 0.0, 0.0))
+#: The camera for the stowed 1U CubeSat (CS).
+CLOSE_UP_CAMERA = ((1.1, -0.9, 0.55), (0.0, 0.0, 0.0))
 
 #: Drawn radius of the frame tube, m: the real tube (a few cm) is kept, but not thinner than this.
 MIN_TUBE_DRAW_RADIUS_M = 0.03
@@ -75,7 +76,8 @@ class SceneFrame:
     drawn; already exaggerated if the user asked). deploy_progress: 0 stowed (CS) .. 1
     deployed (see :mod:`app.viewer.geometry`). view: "spacecraft" or "orbit".
     caption: text shown above the spacecraft (mode and time). frame_ok: the frame check's
-    verdict (Eqs. 34-37), drawn as the tube's colour (None: not known).
+    verdict (Eqs. 34-37), drawn as the tube's colour (None: not known). close_up: frame the
+    1U CubeSat rather than the 8 m sails (CS mode).
     """
 
     config: Configuration
@@ -87,6 +89,7 @@ class SceneFrame:
     tube_radius_m: float = 0.025
     track: OrbitTrack | None = None
     frame_ok: bool | None = None
+    close_up: bool = False
 
 
 def body_to_orbit_wxyz(euler_rad) -> np.ndarray:
@@ -105,10 +108,16 @@ class SatelliteScene:
     scene: a viser ``SceneApi`` (``client.scene`` for per-tab state). config: the initial
     geometry; :meth:`show` rebuilds the sails and motors if the number of sails changes.
     atomic: the context manager that groups one frame's messages (``client.atomic``).
+    camera: the client's camera, moved between the close-up and the full view when a later
+    frame asks for the other one. Never moved by the first frame: in viser 1.1.1 setting a
+    client's camera from its connect callback left the canvas blank.
     """
 
-    def __init__(self, scene: viser.SceneApi, config: Configuration, *, atomic: Callable[[], ContextManager] | None = None) -> None:
+    def __init__(self, scene: viser.SceneApi, config: Configuration, *, atomic: Callable[[], ContextManager] | None = None,
+                 camera=None) -> None:
         self._scene = scene
+        self.camera = camera
+        self._close_up: bool | None = None
         self._atomic = atomic or nullcontext
         self._n_sails = -1
         self.sails: list = []
@@ -219,6 +228,11 @@ class SatelliteScene:
                 self.motor_labels[k].visible = unfold > 0.999
             if frame.track is not None:
                 self._show_track(frame.track)
+        if self.camera is not None and self._close_up is not None and frame.close_up != self._close_up:
+            position, look_at = CLOSE_UP_CAMERA if frame.close_up else SPACECRAFT_CAMERA
+            self.camera.look_at = look_at
+            self.camera.position = position
+        self._close_up = frame.close_up
 
     def _show_track(self, track: OrbitTrack) -> None:
         points = np.asarray(track.points_m, float) / EARTH_VIEW_UNIT_M

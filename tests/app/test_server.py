@@ -173,6 +173,14 @@ def test_update_draws_only_the_sessions_viewer(baseline_json):
             c.post(f"/live/sessions/{a}/update", json={"seq": 1, "scenario": baseline_json, "view": {"mode": "DO"}})
             assert np.ptp(np.asarray(scene_a.sails[0].vertices)[:, 2]) == pytest.approx(8 * np.sqrt(2), rel=1e-6)
             assert np.ptp(np.asarray(scene_b.sails[0].vertices)[:, 2]) == pytest.approx(8.0, rel=1e-6)
+            # CS frames the 1U CubeSat: A's camera moves close, B's stays.
+            from app.viewer.scene import CLOSE_UP_CAMERA, SPACECRAFT_CAMERA
+
+            c.post(f"/live/sessions/{a}/update", json={"seq": 2, "scenario": baseline_json, "view": {"mode": "CS"}})
+            np.testing.assert_allclose(scene_a.camera.position, CLOSE_UP_CAMERA[0])
+            np.testing.assert_allclose(scene_b.camera.position, (10.0, 0.0, 0.0))  # as its client reported it
+            c.post(f"/live/sessions/{a}/update", json={"seq": 3, "scenario": baseline_json, "view": {"mode": "OF"}})
+            np.testing.assert_allclose(scene_a.camera.position, SPACECRAFT_CAMERA[0])
             for ws in sockets:
                 loop.run_until_complete(ws.close())
             loop.close()
