@@ -49,7 +49,9 @@ _FLOW_COLOR = (70, 140, 255)
 #: spacecraft (8 m sails) and the Earth view (radius 6.4 units).
 SPACECRAFT_CAMERA = ((11.0, -9.0, 5.5), (0.0, 0.0, 0.0))
 #: The camera for the stowed 1U CubeSat (CS).
-CLOSE_UP_CAMERA = ((1.1, -0.9, 0.55), (0.0, 0.0, 0.0))
+CLOSE_UP_CAMERA = ((0.5, -0.42, 0.26), (0.0, 0.0, 0.0))
+#: (length, radius) of the body and orbit axes, m, in the full view and the close-up.
+AXES_SIZE = {False: ((1.6, 0.03), (2.5, 0.02)), True: ((0.16, 0.004), (0.25, 0.003))}
 
 #: Drawn radius of the frame tube, m: the real tube (a few cm) is kept, but not thinner than this.
 MIN_TUBE_DRAW_RADIUS_M = 0.03
@@ -220,9 +222,15 @@ class SatelliteScene:
                 handle.visible = square > 0.999
             for i, handle in enumerate(self.sails):
                 handle.vertices = g.sail_vertices(config, i, deltas[i, 0], deltas[i, 1], unfold=unfold).astype(np.float32)
+            (body_len, body_r), (orbit_len, orbit_r) = AXES_SIZE[bool(frame.close_up)]
+            self.body_axes.axes_length, self.body_axes.axes_radius = body_len, body_r
+            self.orbit_axes.axes_length, self.orbit_axes.axes_radius = orbit_len, orbit_r
+            # Motors are drawn enlarged on the deployed 8 m sails, at true size on the stowed packets.
+            motor_size = tuple(g.MOTOR_SIZE_M * (1 + (g.MOTOR_DRAW_SCALE - 1) * unfold))
             for k, (handle, pos) in enumerate(zip(self.motors, g.element_positions(config, unfold))):
                 sail, element = divmod(k, 2)
                 handle.position = tuple(pos)
+                handle.dimensions = motor_size
                 handle.wxyz = vtf.SO3.from_z_radians(deltas[sail, element]).wxyz
                 self.motor_labels[k].text = self.element_label(sail, element + 1, deltas[sail, element])
                 self.motor_labels[k].visible = unfold > 0.999

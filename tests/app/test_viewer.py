@@ -90,8 +90,8 @@ def test_sail_vertices_follow_eq14(server, d1, d2, sail):
     centre = 0.5 * (verts[1::2] + verts[0::2])
     np.testing.assert_allclose(centre[:, :2], np.tile([0.0, [-3.05, -1.05, 1.05, 3.05][sail]], (len(z), 1)), atol=1e-5)
     # Element 1 is at the top (z = +l/2) and turns the top section by d1; element 2 the bottom by d2.
-    np.testing.assert_allclose(sat.motors[2 * sail].wxyz, vtf.SO3.from_z_radians(d1).wxyz, atol=1e-9)
-    np.testing.assert_allclose(sat.motors[2 * sail + 1].wxyz, vtf.SO3.from_z_radians(d2).wxyz, atol=1e-9)
+    np.testing.assert_allclose(sat.motors[2 * sail].wxyz, vtf.SO3.from_z_radians(d1).wxyz, atol=1e-6)  # viser keeps float32
+    np.testing.assert_allclose(sat.motors[2 * sail + 1].wxyz, vtf.SO3.from_z_radians(d2).wxyz, atol=1e-6)
 
 
 def test_sail_twist_known_numbers():
