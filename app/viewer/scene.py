@@ -223,8 +223,9 @@ class SatelliteScene:
             for i, handle in enumerate(self.sails):
                 handle.vertices = g.sail_vertices(config, i, deltas[i, 0], deltas[i, 1], unfold=unfold).astype(np.float32)
             (body_len, body_r), (orbit_len, orbit_r) = AXES_SIZE[bool(frame.close_up)]
-            self.body_axes.axes_length, self.body_axes.axes_radius = body_len, body_r
+            self.body_axes.axes_length, self.body_axes.axes_radius, self.body_axes.origin_radius = body_len, body_r, 2 * body_r
             self.orbit_axes.axes_length, self.orbit_axes.axes_radius = orbit_len, orbit_r
+            self.caption.position = (0.0, 0.0, -0.09 if frame.close_up else -0.5)
             # Motors are drawn enlarged on the deployed 8 m sails, at true size on the stowed packets.
             motor_size = tuple(g.MOTOR_SIZE_M * (1 + (g.MOTOR_DRAW_SCALE - 1) * unfold))
             for k, (handle, pos) in enumerate(zip(self.motors, g.element_positions(config, unfold))):
