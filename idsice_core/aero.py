@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.special import erf
+from numba import njit, vectorize
 
 from .constants import K_BOLTZMANN
 from .errors import SurfaceModelError, check_positive, check_range
@@ -75,32 +75,49 @@ def speed_ratio(speed_m_s, temperature_K, mean_molecular_mass_kg):
     return u / np.sqrt(2.0 * K_BOLTZMANN * t / m)
 
 
-def _normal_terms(x, tw_over_t, sigma_n):
-    """Pieces of Eq. (11)'s pn: Cn s^2 = (a x + b) e + (c (1/2 + x^2) + d x) p."""
-    x = np.asarray(x, float)
+# --- Eq. (11), one face, as scalar functions --------------------------------------------------
+# Each is written once in plain Python and compiled twice by numba: as a numpy ufunc for the
+# public, vectorised API and as a scalar function that the loads kernel calls.
+
+
+def _normal_coefficient(x, s, tw_over_t, sigma_n):
+    # Cn s^2 = (a x + b) e + (c (1/2 + x^2) + d x) p, e = exp(-x^2), p = 1 + erf(x)
+    e = math.exp(-x * x)
+    p = 1.0 + math.erf(x)
     a = (2.0 - sigma_n) / SQRT_PI
-    b = 0.5 * sigma_n * np.sqrt(tw_over_t)
+    b = 0.5 * sigma_n * math.sqrt(tw_over_t)
     c = 2.0 - sigma_n
-    d = 0.5 * sigma_n * np.sqrt(math.pi * tw_over_t)
-    return x, np.exp(-x * x), 1.0 + erf(x), a, b, c, d
-
-
-def normal_coefficient(x, s, tw_over_t, sigma_n):
-    """Cn(x) = pn / q of one face (Eq. 11), vectorised over x = s sin(alpha)."""
-    x, e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
+    d = 0.5 * sigma_n * math.sqrt(math.pi * tw_over_t)
     return ((a * x + b) * e + (c * (0.5 + x * x) + d * x) * p) / (s * s)
 
 
-def normal_coefficient_derivative(x, s, tw_over_t, sigma_n):
-    """dCn/dx, the analytic derivative of :func:`normal_coefficient` (e' = -2 x e, p' = 2 e / sqrt(pi))."""
-    x, e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
+def _normal_coefficient_derivative(x, s, tw_over_t, sigma_n):
+    # d/dx of the above, with e' = -2 x e and p' = 2 e / sqrt(pi)
+    e = math.exp(-x * x)
+    p = 1.0 + math.erf(x)
+    a = (2.0 - sigma_n) / SQRT_PI
+    b = 0.5 * sigma_n * math.sqrt(tw_over_t)
+    c = 2.0 - sigma_n
+    d = 0.5 * sigma_n * math.sqrt(math.pi * tw_over_t)
     return (a * e - 2.0 * x * (a * x + b) * e + (2.0 * c * x + d) * p + (c * (0.5 + x * x) + d * x) * 2.0 * e / SQRT_PI) / (s * s)
 
 
-def shear_function(x):
-    """G(x) = e^-x^2/sqrt(pi) + x [1 + erf x]; pt = q (sigma_t/s) cos(alpha) G (Eq. 11). G' = 1 + erf x."""
-    x = np.asarray(x, float)
-    return np.exp(-x * x) / SQRT_PI + x * (1.0 + erf(x))
+def _shear_function(x):
+    # G = e^-x^2 / sqrt(pi) + x (1 + erf x), G' = 1 + erf x
+    return math.exp(-x * x) / SQRT_PI + x * (1.0 + math.erf(x))
+
+
+_cn = njit(cache=True)(_normal_coefficient)
+_cn_dx = njit(cache=True)(_normal_coefficient_derivative)
+_shear = njit(cache=True)(_shear_function)
+_F4 = ["float64(float64, float64, float64, float64)"]
+
+#: Cn(x) = pn / q of one face (Eq. 11), a ufunc over x = s sin(alpha), s, Tw/T, sigma_n.
+normal_coefficient = vectorize(_F4, cache=True)(_normal_coefficient)
+#: dCn/dx, the analytic derivative of :data:`normal_coefficient` (a ufunc).
+normal_coefficient_derivative = vectorize(_F4, cache=True)(_normal_coefficient_derivative)
+#: G(x) = e^-x^2/sqrt(pi) + x [1 + erf x], with pt = q (sigma_t/s) cos(alpha) G (Eq. 11); a ufunc.
+shear_function = vectorize(["float64(float64)"], cache=True)(_shear_function)
 
 
 def face_pressures(sin_alpha, s, tw_over_t, surface: SurfaceModel):
@@ -142,6 +159,51 @@ def plate_drag_coefficient(angle_from_normal_rad, s, tw_over_t, surface: Surface
     return -fx
 
 
+def _plate_law_point(u, s, tw_over_t, sigma_n, sigma_t, two_faces):
+    """Scalar plate law: (g, k, dg/du, dk/du) at u = r1 . n (see :func:`plate_law`)."""
+    if two_faces:
+        # Eq. (11) summed over n_out = +n and -n, rearranged with x = -s u so that exp and
+        # erf are evaluated once.
+        c = 2.0 - sigma_n
+        d = 0.5 * sigma_n * math.sqrt(math.pi * tw_over_t)
+        k1 = 2.0 * (sigma_t - c) / (s * SQRT_PI)
+        c1 = c / (s * s)
+        c2 = 2.0 * (c - sigma_t)
+        uu = u * u
+        e = math.exp(-s * s * uu)
+        ef = math.erf(-s * u)
+        uef = u * ef
+        g = u * (k1 * e - 2.0 * d / s) + (c1 + c2 * uu) * ef
+        k = 2.0 * sigma_t / (s * SQRT_PI) * e - 2.0 * sigma_t * uef
+        # d/du: e' = -2 s^2 u e and erf(x)' = -(2 s / sqrt(pi)) e
+        e0 = k1 - 2.0 * s * c1 / SQRT_PI
+        e1 = -2.0 * k1 * s * s - 2.0 * s * c2 / SQRT_PI
+        dg = (e0 + e1 * uu) * e + 2.0 * c2 * uef - 2.0 * d / s
+        dk = -2.0 * sigma_t * ef
+        return g, k, dg, dk
+    # Windward face only: n_out = sign(x) n with incidence |x|, x = -s u: the normal part is
+    # h = sign(x) Cn(|x|) and the shear part k = (st/s) G(|x|).
+    x = -s * u
+    sign = 1.0 if x >= 0.0 else -1.0
+    xa = abs(x)
+    h = sign * _cn(xa, s, tw_over_t, sigma_n)
+    k = sigma_t / s * _shear(xa)
+    dh_dx = _cn_dx(xa, s, tw_over_t, sigma_n)
+    dk_dx = sigma_t / s * (1.0 + math.erf(xa)) * sign
+    return h + k * u, k, -s * (dh_dx + dk_dx * u) + k, -s * dk_dx
+
+
+plate_law_point = njit(cache=True)(_plate_law_point)
+
+
+@njit(cache=True)
+def _plate_law_array(u, s, tw_over_t, sigma_n, sigma_t, two_faces):
+    g, k, dg, dk = np.empty_like(u), np.empty_like(u), np.empty_like(u), np.empty_like(u)
+    for i in range(u.size):
+        g[i], k[i], dg[i], dk[i] = plate_law_point(u[i], s, tw_over_t, sigma_n, sigma_t, two_faces)
+    return g, k, dg, dk
+
+
 def plate_law(u, s, tw_over_t, surface: SurfaceModel):
     """The flat-plate force as a function of u = r1 . n, and its u-derivatives.
 
@@ -150,40 +212,14 @@ def plate_law(u, s, tw_over_t, surface: SurfaceModel):
     g = h + k u). Returns ``(g, k, dg/du, dk/du)``, vectorised over ``u``.
 
     For two faces this is Eq. (11) summed over n_out = +n and -n and rearranged with
-    x = -s u so that exp and erf are evaluated once (the loads' hot path):
-    g = 2(st - c) u e/(s sqrt(pi)) - 2 d u/s + erf(x) (c/s^2 + 2 (c - st) u^2),
+    x = -s u: g = 2(st - c) u e/(s sqrt(pi)) - 2 d u/s + erf(x) (c/s^2 + 2 (c - st) u^2),
     k = 2 st e/(s sqrt(pi)) + 2 st x erf(x)/s, with c = 2 - sn, d = (sn/2) sqrt(pi Tw/T)
     and e = exp(-x^2); ``tests/core/test_aero.py`` checks it against the face sums.
     """
     u = np.asarray(u, float)
-    sn, st = surface.sigma_n, surface.sigma_t
-    if surface.faces == "one":
-        # Windward face only: n_out = sign(x) n with incidence |x|, x = -s u, so the
-        # normal part is h = sign(x) Cn(|x|) and the shear part k = (st/s) G(|x|).
-        x = -s * u
-        sign = np.where(x >= 0.0, 1.0, -1.0)
-        xa = np.abs(x)
-        h = sign * normal_coefficient(xa, s, tw_over_t, sn)
-        k = st / s * shear_function(xa)
-        dh_dx = normal_coefficient_derivative(xa, s, tw_over_t, sn)
-        dk_dx = st / s * (1.0 + erf(xa)) * sign  # G' = 1 + erf
-        return h + k * u, k, -s * (dh_dx + dk_dx * u) + k, -s * dk_dx
-    c = 2.0 - sn
-    d = 0.5 * sn * math.sqrt(math.pi * tw_over_t)
-    k1 = 2.0 * (st - c) / (s * SQRT_PI)
-    c1, c2 = c / (s * s), 2.0 * (c - st)
-    uu = u * u
-    e = np.exp((-s * s) * uu)
-    ef = erf((-s) * u)  # erf(x)
-    uef = u * ef
-    g = u * (k1 * e - 2.0 * d / s) + (c1 + c2 * uu) * ef
-    k = (2.0 * st / (s * SQRT_PI)) * e - (2.0 * st) * uef
-    # d/du: e' = -2 s^2 u e and erf(x)' = -(2 s / sqrt(pi)) e
-    e0 = k1 - 2.0 * s * c1 / SQRT_PI
-    e1 = -2.0 * k1 * s * s - 2.0 * s * c2 / SQRT_PI
-    dg = (e0 + e1 * uu) * e + (2.0 * c2) * uef - 2.0 * d / s
-    dk = (-2.0 * st) * ef
-    return g, k, dg, dk
+    flat = np.ascontiguousarray(u).reshape(-1)
+    out = _plate_law_array(flat, float(s), float(tw_over_t), float(surface.sigma_n), float(surface.sigma_t), surface.faces == "two")
+    return tuple(a.reshape(u.shape) for a in out)
 
 
 def plate_force_in_plane(angle_rad, flow, s, tw_over_t, surface: SurfaceModel):

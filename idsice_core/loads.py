@@ -7,7 +7,9 @@ from :mod:`idsice_core.aero`. The torque about the centre of mass is dM = r x dF
 uniform across a flat strip, so offsets across the width do not change the torque. The
 integral over z uses Gauss-Legendre quadrature; by default the node count follows the
 largest twist (8 nodes up to 0.6 rad, more beyond, see ``nodes_for_twist``), which keeps
-the torque within ~1e-6 relative of a converged reference.
+the torque within ~1e-6 relative of a converged reference. The integration is one loop
+compiled with numba (``_loads_kernel``): one call costs a few microseconds, which the 1 Hz
+closed loop and the allocator need.
 
 Element numbering and frames are those of :mod:`idsice_core.frames`. This is the general
 vector form: any attitude (through the body-frame flow direction r1_b) and any 2n angles.
@@ -15,12 +17,14 @@ vector form: any attitude (through the body-frame flow direction r1_b) and any 2
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
-from .aero import FlowCondition, SurfaceModel, plate_law
+from .aero import FlowCondition, SurfaceModel, plate_law_point
 from .constants import MU_EARTH
 from .errors import ConfigurationError, IdsiceError, check_finite, check_positive
 from .geometry import Configuration
@@ -30,7 +34,6 @@ from .geometry import Configuration
 #: keeps the torque within ~1e-6 relative of a 64-node reference at s ~ 7.
 _NODE_LADDER = ((0.6, 8), (1.0, 12), (1.2, 16), (1.8, 24), (2.4, 32), (3.2, 40), (4.0, 48))
 MAX_NODES = 64
-_COS_SIN_SHIFT = np.array([0.0, np.pi / 2])[:, None, None]  # cos(a - pi/2) = sin(a)
 
 
 def nodes_for_twist(max_twist_rad: float) -> int:
@@ -56,61 +59,13 @@ class Loads:
 
 
 @lru_cache(maxsize=64)
-def _quadrature(n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes u and weights on [-1/2, 1/2] (z = u l), and the Eq. (14) twist map.
-
-    ``twist`` (2, k) gives the section angles as deltas.reshape(n, 2) @ twist, i.e.
-    d1 (1/2 + u) + d2 (1/2 - u); its rows are also d(angle)/d(delta1) and d(angle)/d(delta2).
-    """
+def _quadrature(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes u and weights on [-1/2, 1/2]; z = u l and dz = l du."""
     u, wts = np.polynomial.legendre.leggauss(n_nodes)
     nodes, weights = 0.5 * u, 0.5 * wts
-    twist = np.stack([0.5 + nodes, 0.5 - nodes])
-    for arr in (nodes, weights, twist):
+    for arr in (nodes, weights):
         arr.setflags(write=False)
-    return nodes, weights, twist
-
-
-@lru_cache(maxsize=256)
-def _assembly(config: Configuration, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Linear maps from per-node plate-law terms to the loads and their Jacobians.
-
-    Output rows, divided by q w: [F (3), M (3), dF/d(delta) (3 x 2n), dM/d(delta) (3 x 2n)].
-    They apply dF = f w dz, dM = r x dF with r = [0, y_i, z] (Eqs. 16-19) and the chain
-    rule through the Eq. (14) twist, so the hot path is two matrix products.
-
-    With f = -g n + k r1 (:func:`idsice_core.aero.plate_law`), n = [cos, sin, 0] and
-    primes for d/d(angle): fx = rx k - g cos, fy = ry k - g sin, fz = rz k and
-    f'x = rx k' - g' cos + g sin, f'y = ry k' - g' sin - g cos, f'z = rz k'. So the outputs
-    are ``fixed @ [g cos, g sin, g' cos, g' sin]`` plus ``r1 @ (flow @ [k, k'])``.
-    """
-    n, l = config.n_sails, config.sail_length_m
-    nodes, weights, twist = _quadrature(n_nodes)
-    k = n_nodes
-    dz, z = weights * l, nodes * l
-    y = config.sail_centres_y_m
-    rows = 6 + 12 * n
-    op = np.zeros((rows, 6, n, k))  # from (fx, fy, fz, f'x, f'y, f'z) per node
-    # r x (Fx, Fy, Fz) = (y Fz - z Fy, z Fx, -y Fx): coefficients on (fx, fy, fz) per node
-    moment = np.zeros((3, 3, n, k))
-    moment[0, 2], moment[0, 1] = y[:, None], -z[None, :]
-    moment[1, 0] = z[None, :]
-    moment[2, 0] = -y[:, None]
-    for c in range(3):
-        op[c, c] = dz
-        op[3 + c, :3] = moment[c] * dz
-    for i in range(n):
-        for e in range(2):
-            col = 2 * i + e
-            share = twist[e] * dz
-            for c in range(3):
-                op[6 + c * 2 * n + col, 3 + c, i] = share
-                op[6 + 6 * n + c * 2 * n + col, 3:, i] = moment[c][:, i] * share
-    op = op.reshape(rows, 6, n * k)
-    fixed = np.concatenate([-(op[:, 0] + op[:, 4]), op[:, 3] - op[:, 1], -op[:, 3], -op[:, 4]], axis=1)
-    flow = np.stack([np.concatenate([op[:, c], op[:, 3 + c]], axis=1) for c in range(3)]).reshape(3 * rows, 2 * n * k)
-    for arr in (fixed, flow):
-        arr.setflags(write=False)
-    return fixed, flow
+    return nodes, weights
 
 
 def twist_angle(delta1, delta2, z, length):
@@ -147,27 +102,63 @@ def sail_loads(
 
 def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loads:
     """:func:`sail_loads` without input checks, for inner loops that already validated."""
-    n = config.n_sails
     if n_nodes is None:
         n_nodes = nodes_for_twist(float(np.abs(deltas[0::2] - deltas[1::2]).max()))
-    _, _, twist = _quadrature(n_nodes)
-    angle = deltas.reshape(n, 2) @ twist  # Eq. (14), (n, k)
-    cs = np.cos(angle - _COS_SIN_SHIFT)  # (2, n, k): cos and sin of the section angles
-    rx, ry = float(r1[0]), float(r1[1])
-    # u = r1 . n and du = r1 . dn/d(angle), with n = [cos, sin, 0]
-    u, du = (np.array([[rx, ry], [ry, -rx]]) @ cs.reshape(2, -1)).reshape(cs.shape)
-    g, k, dg, dk = plate_law(u, flow.speed_ratio, flow.wall_to_gas_temperature, surface)
-    terms = np.empty((6,) + angle.shape)
-    np.multiply(g, cs, out=terms[0:2])
-    dg *= du
-    np.multiply(dg, cs, out=terms[2:4])
-    terms[4] = k
-    np.multiply(dk, du, out=terms[5])
-    fixed, flow_map = _assembly(config, n_nodes)
-    out = fixed @ terms[:4].reshape(-1) + r1 @ (flow_map @ terms[4:].reshape(-1)).reshape(3, -1)
-    out *= flow.dynamic_pressure_Pa * config.sail_width_m
-    jac = out[6:].reshape(6, 2 * n)
-    return Loads(out[:3], out[3:6], jac[:3], jac[3:])
+    nodes, weights = _quadrature(n_nodes)
+    force, torque, force_jac, torque_jac = _loads_kernel(
+        deltas, r1, flow.dynamic_pressure_Pa * config.sail_width_m * config.sail_length_m, config.sail_length_m,
+        config.sail_centres_y_m, nodes, weights, flow.speed_ratio, flow.wall_to_gas_temperature,
+        surface.sigma_n, surface.sigma_t, surface.faces == "two",
+    )
+    return Loads(force, torque, force_jac, torque_jac)
+
+
+@njit(cache=True)
+def _loads_kernel(deltas, r1, qwl, length, y, nodes, weights, s, tw_over_t, sigma_n, sigma_t, two_faces):
+    """Strip integration of Eqs. (14), (16)-(19) with the chain rule for the Jacobians.
+
+    Per node: section angle a (Eq. 14), n = [cos a, sin a, 0], u = r1 . n, plate force
+    f = -g n + k r1 (:func:`idsice_core.aero.plate_law_point`), dF = f q w dz and
+    dM = r x dF with r = [0, y_i, z]; d/d(delta1) and d/d(delta2) carry the twist shares
+    1/2 + z/l and 1/2 - z/l.
+    """
+    n = y.size
+    rx, ry, rz = r1[0], r1[1], r1[2]
+    force = np.zeros(3)
+    torque = np.zeros(3)
+    force_jac = np.zeros((3, 2 * n))
+    torque_jac = np.zeros((3, 2 * n))
+    for i in range(n):
+        d1, d2, yi = deltas[2 * i], deltas[2 * i + 1], y[i]
+        for j in range(nodes.size):
+            top, bottom = 0.5 + nodes[j], 0.5 - nodes[j]  # d(angle)/d(delta1), d(angle)/d(delta2)
+            angle = d1 * top + d2 * bottom  # Eq. (14)
+            c, sn = math.cos(angle), math.sin(angle)
+            u = rx * c + ry * sn
+            du = ry * c - rx * sn  # r1 . dn/d(angle)
+            g, k, dg, dk = plate_law_point(u, s, tw_over_t, sigma_n, sigma_t, two_faces)
+            dg *= du
+            dk *= du
+            z = nodes[j] * length
+            dz = weights[j] * qwl  # q w dz, with dz = l du_node
+            fx, fy, fz = (k * rx - g * c) * dz, (k * ry - g * sn) * dz, k * rz * dz
+            force[0] += fx
+            force[1] += fy
+            force[2] += fz
+            torque[0] += yi * fz - z * fy
+            torque[1] += z * fx
+            torque[2] -= yi * fx
+            dfx = (dk * rx - dg * c + g * sn) * dz
+            dfy = (dk * ry - dg * sn - g * c) * dz
+            dfz = dk * rz * dz
+            for e, share in ((2 * i, top), (2 * i + 1, bottom)):
+                force_jac[0, e] += dfx * share
+                force_jac[1, e] += dfy * share
+                force_jac[2, e] += dfz * share
+                torque_jac[0, e] += (yi * dfz - z * dfy) * share
+                torque_jac[1, e] += z * dfx * share
+                torque_jac[2, e] -= yi * dfx * share
+    return force, torque, force_jac, torque_jac
 
 
 def gravity_gradient_torque(inertia_kgm2, nadir_body, orbit_radius_m, mu=MU_EARTH) -> np.ndarray:
