@@ -5,7 +5,6 @@ Real FastAPI TestClient, real core, real viser server; no browser here (see test
 
 from __future__ import annotations
 
-import asyncio
 import re
 import socket
 from html.parser import HTMLParser
@@ -160,8 +159,7 @@ def test_update_draws_only_the_sessions_viewer(baseline_json):
         with TestClient(create_app(viewer=hub)) as c:
             a, b = _session(c), _session(c)
             assert c.post("/live/sessions").json()["viewer_port"] == hub.port
-            loop = asyncio.new_event_loop()
-            sockets = [loop.run_until_complete(_open_viewer(hub.port, s)) for s in (a, b)]
+            sockets = [_open_viewer(hub.port, s) for s in (a, b)]
             assert hub.wait_for_viewer(a) and hub.wait_for_viewer(b)
             assert c.post(f"/live/sessions/{a}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "DO"}}).status_code == 200
             assert c.post(f"/live/sessions/{b}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "OF"}}).status_code == 200
@@ -182,8 +180,7 @@ def test_update_draws_only_the_sessions_viewer(baseline_json):
             c.post(f"/live/sessions/{a}/update", json={"seq": 3, "scenario": baseline_json, "view": {"mode": "OF"}})
             np.testing.assert_allclose(scene_a.camera.position, SPACECRAFT_CAMERA[0])
             for ws in sockets:
-                loop.run_until_complete(ws.close())
-            loop.close()
+                ws.close()
     finally:
         hub.server.stop()
 
@@ -202,8 +199,7 @@ def test_playback_frames_follow_the_recorded_runs(baseline_json):
     try:
         with TestClient(create_app(viewer=hub)) as c:
             sid = _session(c)
-            loop = asyncio.new_event_loop()
-            ws = loop.run_until_complete(_open_viewer(hub.port, sid))
+            ws = _open_viewer(hub.port, sid)
             assert hub.wait_for_viewer(sid)
             (scene,) = hub.scenes(sid)
             c.post(f"/live/sessions/{sid}/update", json={"seq": 0, "scenario": baseline_json, "view": {"mode": "DEPLOY"}})
@@ -232,8 +228,7 @@ def test_playback_frames_follow_the_recorded_runs(baseline_json):
             assert scene.earth.visible and not scene.orbit.visible
             r_km = np.linalg.norm(scene.marker.position) * EARTH_VIEW_UNIT_M / 1e3
             assert 6378.137 + 100 < r_km < 6378.137 + 685 + 1
-            loop.run_until_complete(ws.close())
-            loop.close()
+            ws.close()
     finally:
         hub.server.stop()
 

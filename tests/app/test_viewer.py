@@ -7,7 +7,7 @@ the Eq. (12) direction-cosine matrix.
 
 from __future__ import annotations
 
-import asyncio
+import time
 
 import numpy as np
 import pytest
@@ -162,16 +162,20 @@ def test_session_paths():
     assert session_of("/") is None and session_of("/session/../x") is None and session_of(None) is None
 
 
-async def _open_viewer(port: int, session: str):
-    """A minimal viser client: open the session's websocket and report a camera, as the web client does."""
-    import msgspec
-    import websockets
-    from viser._messages import ViewerCameraMessage
+def _open_viewer(port: int, session: str):
+    """A minimal viser client: open the session's websocket and report a camera, as the web client does.
 
-    ws = await websockets.connect(f"ws://127.0.0.1:{port}/session/{session}", subprotocols=[f"viser-v{viser.__version__}"])
+    The synchronous websockets client keeps these tests free of asyncio loops (Playwright's
+    session fixture may be running one in this thread).
+    """
+    import msgspec
+    from viser._messages import ViewerCameraMessage
+    from websockets.sync.client import connect
+
+    ws = connect(f"ws://127.0.0.1:{port}/session/{session}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
     camera = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(10.0, 0.0, 0.0), fov=1.0, near=0.01, far=1000.0,
                                  image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
-    await ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser counts a client as connected from here
+    ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser counts a client as connected from here
     return ws
 
 
@@ -180,8 +184,7 @@ def test_each_session_gets_its_own_client_scene():
     srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         hub = ViewerHub(srv, baseline_frame())
-        loop = asyncio.new_event_loop()
-        sockets = [loop.run_until_complete(_open_viewer(srv.get_port(), s)) for s in ("tab-aaaa1", "tab-bbbb2")]
+        sockets = [_open_viewer(srv.get_port(), s) for s in ("tab-aaaa1", "tab-bbbb2")]
         assert hub.wait_for_viewer("tab-aaaa1") and hub.wait_for_viewer("tab-bbbb2")
         (a,), (b,) = hub.scenes("tab-aaaa1"), hub.scenes("tab-bbbb2")
         assert a is not b and a.sails[0] is not b.sails[0]
@@ -190,18 +193,17 @@ def test_each_session_gets_its_own_client_scene():
         np.testing.assert_allclose(np.asarray(a.sails[0].vertices)[:, 0], 0.0, atol=1e-6)  # A is face-on now
         np.testing.assert_array_equal(np.asarray(b.sails[0].vertices), before_b)  # B still edge-on
         # A viewer that joins later sees its session's latest frame.
-        late = loop.run_until_complete(_open_viewer(srv.get_port(), "tab-aaaa1"))
-        assert hub.wait_for_viewer("tab-aaaa1")
-        for _ in range(100):
+        late = _open_viewer(srv.get_port(), "tab-aaaa1")
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
             if len(hub.scenes("tab-aaaa1")) == 2 and all(s.last_frame is not None for s in hub.scenes("tab-aaaa1")):
                 break
-            loop.run_until_complete(asyncio.sleep(0.05))
+            time.sleep(0.05)
         assert all(s.last_frame.caption.startswith("DO") for s in hub.scenes("tab-aaaa1"))
         # Older frames never overwrite newer ones.
         assert a.show(frame_for("OF", PAPER), stamp=0) is False
         for ws in sockets + [late]:
-            loop.run_until_complete(ws.close())
-        loop.close()
+            ws.close()
     finally:
         srv.stop()
 
