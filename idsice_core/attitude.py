@@ -285,7 +285,7 @@ def _gain_rows(case: AttitudeCase, steps: int, period: float):
 def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     """Run the closed loop of ``case`` and the linear model beside it (see the module text).
 
-    The run covers duration_s rounded down to whole control periods. About 0.2 s for the
+    The run covers duration_s rounded down to whole control periods. About 0.09 s for the
     Table 1 case (3000 periods, one loads evaluation per period in steady tracking); see
     bench/bench_attitude.py. Raises NumericalError if the attitude reaches pitch = +-90 deg,
     where the Euler-angle feedback of Eq. (31) is singular.
