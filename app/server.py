@@ -18,6 +18,8 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import io  # noqa: E402
 import logging  # noqa: E402
 import socket  # noqa: E402
 import sys  # noqa: E402
@@ -120,7 +122,8 @@ def start_viewer(host: str, viewer_port: int):
     check_port_free(host, viewer_port, "viewer")
     for name in ("websockets.server", "websockets"):
         logging.getLogger(name).addFilter(_HandshakeNoise())
-    server = viser.ViserServer(host=host, port=viewer_port, verbose=False)
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner names its own port, not the dashboard's
+        server = viser.ViserServer(host=host, port=viewer_port, verbose=False)
     if viewer_port and server.get_port() != viewer_port:
         got = server.get_port()
         server.stop()
