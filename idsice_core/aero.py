@@ -80,25 +80,26 @@ def speed_ratio(speed_m_s, temperature_K, mean_molecular_mass_kg):
 # public, vectorised API and as a scalar function that the loads kernel calls.
 
 
-def _normal_coefficient(x, s, tw_over_t, sigma_n):
+def _normal_terms_py(x, tw_over_t, sigma_n):
     # Cn s^2 = (a x + b) e + (c (1/2 + x^2) + d x) p, e = exp(-x^2), p = 1 + erf(x)
-    e = math.exp(-x * x)
-    p = 1.0 + math.erf(x)
     a = (2.0 - sigma_n) / SQRT_PI
     b = 0.5 * sigma_n * math.sqrt(tw_over_t)
     c = 2.0 - sigma_n
     d = 0.5 * sigma_n * math.sqrt(math.pi * tw_over_t)
+    return math.exp(-x * x), 1.0 + math.erf(x), a, b, c, d
+
+
+_normal_terms = njit(cache=True)(_normal_terms_py)
+
+
+def _normal_coefficient(x, s, tw_over_t, sigma_n):
+    e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
     return ((a * x + b) * e + (c * (0.5 + x * x) + d * x) * p) / (s * s)
 
 
 def _normal_coefficient_derivative(x, s, tw_over_t, sigma_n):
-    # d/dx of the above, with e' = -2 x e and p' = 2 e / sqrt(pi)
-    e = math.exp(-x * x)
-    p = 1.0 + math.erf(x)
-    a = (2.0 - sigma_n) / SQRT_PI
-    b = 0.5 * sigma_n * math.sqrt(tw_over_t)
-    c = 2.0 - sigma_n
-    d = 0.5 * sigma_n * math.sqrt(math.pi * tw_over_t)
+    # d/dx of Cn, with e' = -2 x e and p' = 2 e / sqrt(pi)
+    e, p, a, b, c, d = _normal_terms(x, tw_over_t, sigma_n)
     return (a * e - 2.0 * x * (a * x + b) * e + (2.0 * c * x + d) * p + (c * (0.5 + x * x) + d * x) * 2.0 * e / SQRT_PI) / (s * s)
 
 
