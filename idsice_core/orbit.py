@@ -443,6 +443,8 @@ class IntegratorSettings:
     before a step is halved. density_stencil_m: altitude offset of the NRLMSIS stencil.
     density_refresh_m: horizontal distance after which the density is re-evaluated.
     min_step_s: smallest step before the case is declared failed.
+    max_steps: accepted steps per case before it is declared failed (a work budget: an
+    absurd area-to-mass ratio would otherwise take thousands of tiny drag-limited steps).
     series_points_per_step: samples of the series per step (on the collocation
     polynomial; 1 keeps the step ends only).
     """
@@ -456,6 +458,7 @@ class IntegratorSettings:
     density_stencil_m: float = 1000.0
     density_refresh_m: float = 1000.0
     min_step_s: float = 1e-3
+    max_steps: int = 10_000
     series_points_per_step: int = 8
 
     def __post_init__(self) -> None:
@@ -470,6 +473,8 @@ class IntegratorSettings:
         check_range("density_stencil_m", self.density_stencil_m, 1.0, 20e3, unit="m", error=OrbitError)
         check_range("density_refresh_m", self.density_refresh_m, 0.0, 100e3, unit="m", error=OrbitError)
         check_range("min_step_s", self.min_step_s, 1e-9, 10.0, unit="s", error=OrbitError)
+        if not isinstance(self.max_steps, (int, np.integer)) or not 1 <= self.max_steps <= 10_000_000:
+            raise OrbitError(f"max_steps must be an integer in [1, 10000000], got {self.max_steps!r}", parameter="max_steps")
         if not isinstance(self.series_points_per_step, (int, np.integer)) or not 1 <= self.series_points_per_step <= 64:
             raise OrbitError(f"series_points_per_step must be an integer in [1, 64], got {self.series_points_per_step!r}",
                              parameter="series_points_per_step")
@@ -912,6 +917,15 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
             bad = act[tiny & (t_max[act] - t0 > settings.min_step_s)]
             for k in bad:
                 fail_reason[k] = f"failed: step size fell below {settings.min_step_s:g} s at t = {t[k]:.6g} s"
+            status[bad] = "failed"
+            active[bad] = False
+            continue
+        spent = n_steps[act] >= settings.max_steps
+        if np.any(spent):
+            bad = act[spent]
+            for k in bad:
+                fail_reason[k] = (f"failed: the budget of {settings.max_steps} integration steps was used up at "
+                                  f"t = {t[k]:.6g} s (IntegratorSettings.max_steps)")
             status[bad] = "failed"
             active[bad] = False
             continue

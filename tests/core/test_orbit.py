@@ -275,6 +275,17 @@ def test_numerical_failure_is_a_clear_error():
         orbit.propagate_deorbit(orbit.paper_table3_case(), replace(orbit.DEFAULT_SETTINGS, min_step_s=10.0, drag_step_fraction=1e-6))
 
 
+def test_step_budget_fails_the_case_instead_of_running_on():
+    # The paper case needs 6 steps; a budget of 3 must stop it with the reason, in a batch too.
+    with pytest.raises(NumericalError, match="budget of 3 integration steps"):
+        orbit.propagate_deorbit(orbit.paper_table3_case(), replace(orbit.DEFAULT_SETTINGS, max_steps=3))
+    tight = replace(orbit.DEFAULT_SETTINGS, max_steps=3)
+    (result,) = orbit.propagate_deorbit_batch([orbit.paper_table3_case()], tight)
+    assert result.status == "failed" and result.n_steps == 3
+    with pytest.raises(OrbitError, match="max_steps"):
+        replace(orbit.DEFAULT_SETTINGS, max_steps=0)
+
+
 def test_reproduction_rows_are_the_propagated_values():
     rows = {row.key: row for row in orbit.reproduction_rows()}
     assert set(rows) == {"deorbit_reentry_h", "deorbit_reentry_h_f107_70", "deorbit_reentry_h_f107_250",
