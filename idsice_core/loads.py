@@ -69,8 +69,14 @@ def _quadrature(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def twist_angle(delta1, delta2, z, length):
-    """Eq. (14): section angle d(z) = (d1 + d2)/2 + (d1 - d2) z / l, rad, for -l/2 <= z <= l/2."""
-    return 0.5 * (delta1 + delta2) + (delta1 - delta2) * np.asarray(z) / length
+    """Eq. (14): section angle d(z) = (d1 + d2)/2 + (d1 - d2) z / l, rad, for -l/2 <= z <= l/2.
+
+    Floats or numpy arrays (z as an array gives the sections along a sail).
+    """
+    return 0.5 * (delta1 + delta2) + (delta1 - delta2) * z / length
+
+
+_twist_angle = njit(cache=True)(twist_angle)
 
 
 def sail_loads(
@@ -132,14 +138,14 @@ def _loads_kernel(deltas, r1, qwl, length, y, nodes, weights, s, tw_over_t, sigm
         d1, d2, yi = deltas[2 * i], deltas[2 * i + 1], y[i]
         for j in range(nodes.size):
             top, bottom = 0.5 + nodes[j], 0.5 - nodes[j]  # d(angle)/d(delta1), d(angle)/d(delta2)
-            angle = d1 * top + d2 * bottom  # Eq. (14)
+            z = nodes[j] * length
+            angle = _twist_angle(d1, d2, z, length)  # Eq. (14)
             c, sn = math.cos(angle), math.sin(angle)
             u = rx * c + ry * sn
             du = ry * c - rx * sn  # r1 . dn/d(angle)
             g, k, dg, dk = plate_law_point(u, s, tw_over_t, sigma_n, sigma_t, two_faces)
             dg *= du
             dk *= du
-            z = nodes[j] * length
             dz = weights[j] * qwl  # q w dz, with dz = l du_node
             fx, fy, fz = (k * rx - g * c) * dz, (k * ry - g * sn) * dz, k * rz * dz
             force[0] += fx
