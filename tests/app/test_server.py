@@ -52,7 +52,9 @@ def test_dashboard_and_assets_are_served_locally(client):
     assert page.status_code == 200 and "<title>IDSICE mission design</title>" in page.text
     parser = _Assets()
     parser.feed(page.text)
-    assert set(parser.urls) == {"vendor/uplot/uPlot.min.css", "dashboard.css", "vendor/uplot/uPlot.iife.min.js", "dashboard.js"}
+    # the page's assets, and its links to the study page and the API docs: all on this server
+    assert set(parser.urls) == {"vendor/uplot/uPlot.min.css", "dashboard.css", "vendor/uplot/uPlot.iife.min.js", "dashboard.js",
+                                "study.html", "docs"}
     for url in parser.urls:
         assert client.get(f"/{url}").status_code == 200, url
     assert (STATIC_DIR / "vendor" / "uplot" / "LICENSE").read_text().startswith("The MIT License")
