@@ -16,22 +16,16 @@ Run: ``python bench/bench_browser.py [--moves 40]``. Prints median, p95 and min.
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
-import socket
-import subprocess
 import sys
-import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-CHROMIUM = os.environ.get("IDSICE_CHROMIUM", "/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run"]
+sys.path.insert(0, str(REPO))  # run as a script from anywhere: the harness lives in tests/
+
+from tests.browser.harness import fresh_chromium, running_server  # noqa: E402
 
 #: One move, timed in the page: returns [end-to-end ms, Server-Timing app ms, handler ms].
 MOVE_JS = """
@@ -58,28 +52,6 @@ async ([control, position]) => {
 """
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _start_server() -> tuple[subprocess.Popen, str, str]:
-    store = tempfile.mkdtemp(prefix="idsice-bench-")
-    port, viewer = _free_port(), _free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "app.server", "--port", str(port), "--viewer-port", str(viewer)], cwd=REPO,
-                            env={**os.environ, "IDSICE_STORE_DIR": store}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(300):
-        try:
-            urllib.request.urlopen(url + "/api/v1/health", timeout=1)
-            return proc, url, store
-        except OSError:
-            time.sleep(0.2)
-    proc.kill()
-    raise SystemExit("server did not start")
-
-
 def _summary(name: str, values) -> str:
     v = np.asarray(values, float)
     return f"{name:<34} median {np.median(v):7.1f} ms   p95 {np.percentile(v, 95):7.1f} ms   min {v.min():7.1f} ms   (n = {v.size})"
@@ -91,35 +63,24 @@ def main() -> int:
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
-    proc, url, store = _start_server()
-    profile = tempfile.mkdtemp(prefix="idsice-bench-chromium-")
-    try:
-        with sync_playwright() as p:
-            ctx = p.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, args=ARGS, headless=True,
-                                                       viewport={"width": 1280, "height": 900})
-            page = ctx.new_page()
-            page.goto(url + "/")
-            page.wait_for_selector("body[data-ready='1']", timeout=120_000)
-            page.wait_for_function("document.querySelector('[data-metric=settle_linear]').textContent !== '–'", timeout=120_000)
-            page.wait_for_function("document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
-            rng = np.random.default_rng(0)
-            for control, low, high in (("q_angle", -3.0, 3.0), ("gas_moles", 5.0, 15.0)):
-                page.evaluate(MOVE_JS, [control, (low + high) / 2])  # warm-up
-                rows = []
-                for position in rng.uniform(low, high, args.moves):
-                    rows.append(page.evaluate(MOVE_JS, [control, round(float(position), 2)]))
-                    time.sleep(0.05)
-                rows = np.array(rows)
-                print(f"-- {control} slider ({args.moves} moves; the refine of each state runs in the background)")
-                print(_summary("slider -> card (end to end)", rows[:, 0]))
-                print(_summary("server, whole app (Server-Timing)", rows[:, 1]))
-                print(_summary("server, /update handler", rows[:, 2]))
-            ctx.close()
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
-        shutil.rmtree(profile, ignore_errors=True)
-        shutil.rmtree(store, ignore_errors=True)
+    with running_server() as url, sync_playwright() as p, fresh_chromium(p, {"width": 1280, "height": 900}) as ctx:
+        page = ctx.new_page()
+        page.goto(url + "/")
+        page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+        page.wait_for_function("document.querySelector('[data-metric=settle_linear]').textContent !== '–'", timeout=120_000)
+        page.wait_for_function("document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
+        rng = np.random.default_rng(0)
+        for control, low, high in (("q_angle", -3.0, 3.0), ("gas_moles", 5.0, 15.0)):
+            page.evaluate(MOVE_JS, [control, (low + high) / 2])  # warm-up
+            rows = []
+            for position in rng.uniform(low, high, args.moves):
+                rows.append(page.evaluate(MOVE_JS, [control, round(float(position), 2)]))
+                time.sleep(0.05)
+            rows = np.array(rows)
+            print(f"-- {control} slider ({args.moves} moves; the refine of each state runs in the background)")
+            print(_summary("slider -> card (end to end)", rows[:, 0]))
+            print(_summary("server, whole app (Server-Timing)", rows[:, 1]))
+            print(_summary("server, /update handler", rows[:, 2]))
     return 0
 
 

@@ -7,22 +7,16 @@ Run from the repository root: ``python docs/screenshots/make_screenshots.py``. I
 from __future__ import annotations
 
 import io
-import os
-import shutil
-import socket
-import subprocess
 import sys
-import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[1]
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run"]
+sys.path.insert(0, str(HERE.parents[1]))  # run as a script from anywhere: the harness lives in tests/
+
+from tests.browser.harness import fresh_chromium, running_server  # noqa: E402
 
 #: (file name, mode, view, playback time as a fraction of the run, attitude exaggeration)
 SHOTS = [
@@ -33,12 +27,6 @@ SHOTS = [
     ("mode-do", "DO", "spacecraft", 0.0, 1),
     ("orbit-view", "DO", "orbit", 0.6, 1),
 ]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _pixels(page) -> np.ndarray:
@@ -61,48 +49,27 @@ def _wait_still(page, timeout_s: float = 60.0) -> None:
 def main() -> int:
     from playwright.sync_api import sync_playwright
 
-    port, viewer = _free_port(), _free_port()
-    store = tempfile.mkdtemp(prefix="idsice-shots-")
-    proc = subprocess.Popen([sys.executable, "-m", "app.server", "--port", str(port), "--viewer-port", str(viewer)], cwd=REPO,
-                            env={**os.environ, "IDSICE_STORE_DIR": store}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}/"
-    profile = tempfile.mkdtemp(prefix="idsice-shots-chromium-")
-    try:
-        for _ in range(300):
-            try:
-                urllib.request.urlopen(url + "api/v1/health", timeout=1)
-                break
-            except OSError:
-                time.sleep(0.2)
-        with sync_playwright() as p:
-            ctx = p.chromium.launch_persistent_context(profile, executable_path="/usr/bin/chromium", args=ARGS, headless=True,
-                                                       viewport={"width": 1400, "height": 1000})
-            page = ctx.new_page()
-            page.goto(url)
-            page.wait_for_selector("body[data-ready='1']", timeout=120_000)
-            page.wait_for_function("document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
-            page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=60_000)
-            close = page.frame_locator("#viewer").locator(".mantine-Notification-closeButton")
-            if close.count():
-                close.first.click()  # the "software WebGL" notice of headless Chromium
-            for name, mode, view, fraction, exaggeration in SHOTS:
-                page.select_option("#ctl-view", view)
-                page.select_option("#ctl-mode", mode)
-                page.wait_for_function("document.body.dataset.shownSeq === String(window.idsice.seq())")
-                page.eval_on_selector("#ctl-exaggeration", "(el, v) => { el.value = String(v); el.dispatchEvent(new Event('input')); }",
-                                      float(np.log10(exaggeration)))
-                if fraction:
-                    page.eval_on_selector("#ctl-time", "(el, f) => { el.value = String(f * Number(el.max)); el.dispatchEvent(new Event('input')); }",
-                                          fraction)
-                _wait_still(page)
-                page.screenshot(path=str(HERE / f"{name}.png"), full_page=True)
-                print("wrote", HERE / f"{name}.png")
-            ctx.close()
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
-        shutil.rmtree(profile, ignore_errors=True)
-        shutil.rmtree(store, ignore_errors=True)
+    with running_server() as url, sync_playwright() as p, fresh_chromium(p, {"width": 1400, "height": 1000}) as ctx:
+        page = ctx.new_page()
+        page.goto(url + "/")
+        page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+        page.wait_for_function("document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
+        page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=60_000)
+        close = page.frame_locator("#viewer").locator(".mantine-Notification-closeButton")
+        if close.count():
+            close.first.click()  # the "software WebGL" notice of headless Chromium
+        for name, mode, view, fraction, exaggeration in SHOTS:
+            page.select_option("#ctl-view", view)
+            page.select_option("#ctl-mode", mode)
+            page.wait_for_function("document.body.dataset.shownSeq === String(window.idsice.seq())")
+            page.eval_on_selector("#ctl-exaggeration", "(el, v) => { el.value = String(v); el.dispatchEvent(new Event('input')); }",
+                                  float(np.log10(exaggeration)))
+            if fraction:
+                page.eval_on_selector("#ctl-time", "(el, f) => { el.value = String(f * Number(el.max)); el.dispatchEvent(new Event('input')); }",
+                                      fraction)
+            _wait_still(page)
+            page.screenshot(path=str(HERE / f"{name}.png"), full_page=True)
+            print("wrote", HERE / f"{name}.png")
     return 0
 
 

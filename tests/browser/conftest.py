@@ -8,22 +8,16 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
-import socket
-import subprocess
-import sys
 import tempfile
 import time
-import urllib.request
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-CHROMIUM = os.environ.get("IDSICE_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
-REPO = Path(__file__).resolve().parents[2]
+from .harness import CHROMIUM, fresh_chromium, running_server
+
 VIEWPORT = {"width": 1280, "height": 900}
 
 
@@ -36,51 +30,19 @@ def _require_chromium() -> None:
     pytest.skip(message)
 
 
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _wait_http(url: str, proc: subprocess.Popen, timeout_s: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"the server exited with code {proc.returncode}")
-        try:
-            with urllib.request.urlopen(url, timeout=2) as r:
-                if r.status == 200:
-                    return
-        except OSError:
-            time.sleep(0.2)
-    raise RuntimeError(f"the server did not answer {url} within {timeout_s} s")
-
-
 @pytest.fixture(scope="session")
 def server_url():
     """Start ``python -m app.server`` (the same code as ``idsice serve``) on free loopback ports."""
     _require_chromium()
-    store = tempfile.mkdtemp(prefix="idsice-store-")
-    port, viewer_port = free_port(), free_port()
-    env = {**os.environ, "IDSICE_STORE_DIR": store, "PYTHONUNBUFFERED": "1"}
-    log = open(Path(store) / "server.log", "w+")
-    proc = subprocess.Popen([sys.executable, "-m", "app.server", "--host", "127.0.0.1", "--port", str(port), "--viewer-port", str(viewer_port)],
-                            cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT)
-    try:
-        _wait_http(f"http://127.0.0.1:{port}/api/v1/health", proc)
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        proc.terminate()
+    with tempfile.TemporaryFile("w+") as log:
         try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.seek(0)
-        output = log.read()
-        log.close()
-        shutil.rmtree(store, ignore_errors=True)
-        if "Traceback" in output or os.environ.get("IDSICE_SHOW_SERVER_LOG"):
-            print("server log:\n" + output)
+            with running_server(stdout=log) as url:
+                yield url
+        finally:
+            log.seek(0)
+            output = log.read()
+            if "Traceback" in output or os.environ.get("IDSICE_SHOW_SERVER_LOG"):
+                print("server log:\n" + output)
 
 
 @pytest.fixture(scope="session")
@@ -95,20 +57,8 @@ def playwright_driver():
 @pytest.fixture()
 def new_browser(playwright_driver):
     """Factory: a fresh Chromium with its own new user-data-dir (a "fresh browser")."""
-    contexts = []
-
-    def make():
-        profile = tempfile.mkdtemp(prefix="idsice-chromium-")
-        ctx = playwright_driver.chromium.launch_persistent_context(
-            profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT, accept_downloads=True,
-        )
-        contexts.append((ctx, profile))
-        return ctx
-
-    yield make
-    for ctx, profile in contexts:
-        ctx.close()
-        shutil.rmtree(profile, ignore_errors=True)
+    with ExitStack() as stack:
+        yield lambda: stack.enter_context(fresh_chromium(playwright_driver, VIEWPORT, accept_downloads=True))
 
 
 class Dashboard:
