@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -53,6 +53,7 @@ from idsice_core.errors import IdsiceError
 from idsice_core.frame import frame_check
 from idsice_core.scenario import FrameSpec, Scenario, SpacecraftSpec
 
+from app.api.errors import field_error
 from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
 
 #: Most live sessions kept at once; the least recently used is dropped beyond this.
@@ -307,7 +308,7 @@ class LiveSessions:
         with self._lock:
             session = self._sessions.get(session_id)
             if session is None:
-                raise HTTPException(status_code=404, detail=f"unknown live session {session_id!r}: create one with POST /live/sessions")
+                raise field_error(404, ["path", "session_id"], f"unknown live session {session_id!r}: create one with POST /live/sessions")
             self._sessions.move_to_end(session_id)
             return session
 

@@ -146,6 +146,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *,
     except PortInUseError as exc:
         print(f"error: {str(exc).replace('--http-port', '--port')}", file=sys.stderr)
         return EXIT_FAILURE
+    # The guard's Host check follows the address actually bound (--host), not the default.
+    settings = (settings or Settings()).model_copy(update={"host": host, "port": port, "viewer_port": viewer_port})
     app = create_app(settings, viewer=hub)
     live = app.state.live
     threading.Thread(target=live.worker.start, name="idsice-refine-warm-up", daemon=True).start()

@@ -7,6 +7,8 @@ worker processes for ``POST /evaluate`` (``idsice serve`` defaults it to one per
 Batch studies: ``IDSICE_STUDIES_DIR`` (default ``studies`` beside the scenario store),
 ``IDSICE_STUDY_WORKERS`` (worker processes; default one per CPU, 1 runs in the server process)
 and ``IDSICE_DASK_ADDRESS`` (a Dask scheduler, ``tcp://HOST:PORT``, instead of local workers).
+Request checks (:mod:`app.api.guard`): ``IDSICE_MAX_BODY_BYTES`` (default 1 MiB),
+``IDSICE_CORS_ORIGINS`` and ``IDSICE_ALLOWED_HOSTS`` (JSON lists, e.g. ``'["http://lab:9000"]'``).
 """
 
 from __future__ import annotations
@@ -39,3 +41,12 @@ class Settings(BaseSettings):
     studies_dir: Path | None = Field(None, description="directory of batch-study jobs; None = 'studies' beside store_dir")
     study_workers: int | None = Field(None, ge=1, le=256, description="worker processes for batch studies; None = one per CPU")
     dask_address: str | None = Field(None, description="Dask scheduler for batch studies, tcp://HOST:PORT; None = local workers")
+    max_body_bytes: int = Field(1 << 20, ge=1024, le=1 << 30, description="largest request body, bytes (413 beyond)")
+    cors_origins: list[str] = Field(
+        default_factory=list,
+        description="other origins (scheme://host:port) whose pages may call the API; default none: same origin only",
+    )
+    allowed_hosts: list[str] | None = Field(
+        None,
+        description="Host header names answered; None = the loopback names when bound to loopback, else any",
+    )

@@ -83,7 +83,7 @@ def main() -> int:
     reference = None
     for workers in args.workers:
         with tempfile.TemporaryDirectory() as store, \
-                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=workers))) as client:
+                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=workers)), base_url="http://127.0.0.1") as client:
             for _ in range(max(2, workers)):  # first calls: imports, NRLMSIS start-up, worker warm-up
                 warm = client.post("/api/v1/evaluate", json=body)
                 assert warm.status_code == 200, warm.text
@@ -108,8 +108,8 @@ def main() -> int:
     pooled_workers = max(args.workers)
     if pooled_workers > 0:
         with tempfile.TemporaryDirectory() as store, \
-                TestClient(create_api_app(Settings(store_dir=store))) as serial, \
-                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=pooled_workers))) as pooled:
+                TestClient(create_api_app(Settings(store_dir=store)), base_url="http://127.0.0.1") as serial, \
+                TestClient(create_api_app(Settings(store_dir=store, evaluate_workers=pooled_workers)), base_url="http://127.0.0.1") as pooled:
             for _ in range(max(2, pooled_workers)):
                 serial.post("/api/v1/evaluate", json=body)
                 pooled.post("/api/v1/evaluate", json=body)

@@ -6,12 +6,14 @@ import time
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 
 import idsice_core
 
 from app.settings import Settings
 
 from .errors import install_error_handlers
+from .guard import RequestGuard, allowed_hosts_for
 from .router import api_router
 from .workers import create_executor
 
@@ -52,7 +54,10 @@ async def _lifespan(app: FastAPI):
 
 
 def create_api_app(settings: Settings | None = None) -> FastAPI:
-    """The FastAPI application with the API at ``/api/v1`` and OpenAPI docs at ``/docs``."""
+    """The FastAPI application with the API at ``/api/v1`` and OpenAPI docs at ``/docs``.
+
+    Every request first passes :class:`~app.api.guard.RequestGuard` (Host, Origin, body size).
+    """
     app = FastAPI(
         title="IDSICE",
         version=idsice_core.__version__,
@@ -66,4 +71,10 @@ def create_api_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.include_router(api_router)
     app.add_middleware(ServerTimingMiddleware)
+    settings = app.state.settings
+    # Only the origins listed may read answers from another page; none by default.
+    app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=["GET", "POST", "DELETE"],
+                       allow_headers=["content-type"], expose_headers=["server-timing"])
+    app.add_middleware(RequestGuard, allowed_hosts=allowed_hosts_for(settings), cors_origins=list(settings.cors_origins),
+                       max_body_bytes=settings.max_body_bytes)  # added last: the outermost layer
     return app

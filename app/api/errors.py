@@ -5,14 +5,20 @@ Body of a 422: ``{"detail": [{"loc": [...], "path": "attitude.duration_s", "msg"
 came from (``body``, ``query``, ``path``, or ``scenario`` for a stored scenario); ``path`` is
 the dotted scenario field. An :class:`~idsice_core.errors.IdsiceError` from the core (a
 numerical failure included) becomes a 422 with its message as the reason, never a 500.
+
+Every other 4xx has the same body: a missing scenario or job is a 404 at ``["path",
+"scenario_id"]``, an unknown route a 404 at ``["url"]``, a wrong method a 405 at
+``["method"]``; the request guard (:mod:`app.api.guard`) answers 400 / 403 / 413 at
+``["header", "host"]``, ``["header", "origin"]`` and ``["body"]``.
 """
 
 from __future__ import annotations
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from idsice_core.errors import IdsiceError
 from idsice_core.scenario import describe_errors
@@ -28,6 +34,16 @@ def idsice_error_items(exc: IdsiceError, source: str) -> list[dict]:
     """The 422 items of a core error; ``source`` is the loc's first part."""
     path = exc.parameter or ""
     return [{"loc": [source, *_loc_parts(path)], "path": path, "msg": str(exc), "type": type(exc).__name__}]
+
+
+def error_body(loc: list[str | int], msg: str, type_: str) -> dict:
+    """The body of a 4xx answer with one item at ``loc`` (its first part says where: path, query, body, header)."""
+    return {"detail": [{"loc": list(loc), "path": ".".join(str(p) for p in loc[1:]), "msg": msg, "type": type_}]}
+
+
+def field_error(status_code: int, loc: list[str | int], msg: str, type_: str = "not_found") -> HTTPException:
+    """An HTTPException whose body names the field at fault, e.g. ``(404, ["path", "scenario_id"], ...)``."""
+    return HTTPException(status_code, detail=error_body(loc, msg, type_)["detail"])
 
 
 def _source(request: Request) -> str:
@@ -49,8 +65,24 @@ async def _idsice(request: Request, exc: IdsiceError) -> JSONResponse:
     return JSONResponse({"detail": idsice_error_items(exc, _source(request))}, status_code=UNPROCESSABLE)
 
 
+_ROUTE_LOC = {404: ["url"], 405: ["method"]}
+
+
+async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    """Any other HTTP error (unknown route, wrong method, missing resource) in the same shape."""
+    if isinstance(exc.detail, list):
+        body = {"detail": exc.detail}
+    else:
+        loc = _ROUTE_LOC.get(exc.status_code, ["request"])
+        msg = f"{exc.detail}: {request.method} {request.url.path}" if exc.status_code in _ROUTE_LOC else str(exc.detail)
+        body = error_body(loc, msg, f"http_{exc.status_code}")
+    return JSONResponse(body, status_code=exc.status_code, headers=getattr(exc, "headers", None))
+
+
 def install_error_handlers(app: FastAPI) -> None:
-    """Map request validation errors, scenario validation errors and IdsiceError to 422."""
+    """Map request validation errors, scenario validation errors and IdsiceError to 422, and
+    every other HTTP error to the same body shape."""
+    app.add_exception_handler(StarletteHTTPException, _http)
     app.add_exception_handler(RequestValidationError, _request_validation)
     app.add_exception_handler(ValidationError, _validation)
     app.add_exception_handler(IdsiceError, _idsice)

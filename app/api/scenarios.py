@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Path, Query, Response, status
+from fastapi import APIRouter, Path, Query, Response, status
 
 from idsice_core.evaluate import evaluate, series_csv
 from idsice_core.scenario import Scenario, baseline_scenario
@@ -12,6 +12,7 @@ from idsice_core.scenario import Scenario, baseline_scenario
 from app.store import ID_PATTERN, ScenarioNotFound
 
 from .deps import StoreDep
+from .errors import field_error
 from .models import ErrorOut, StoredOut
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
@@ -37,7 +38,7 @@ def _load(store, scenario_id: str) -> Scenario:
     try:
         return store.load(scenario_id)
     except ScenarioNotFound:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no scenario with id {scenario_id}") from None
+        raise field_error(status.HTTP_404_NOT_FOUND, ["path", "scenario_id"], f"no scenario with id {scenario_id}") from None
 
 
 @router.get("/{scenario_id}", response_model=Scenario, response_model_by_alias=True, responses=_ERRORS)

@@ -33,7 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Depends, HTTPException, Path as PathParam, Query, Request, Response, status
+from fastapi import APIRouter, Depends, Path as PathParam, Query, Request, Response, status
 from fastapi.responses import StreamingResponse
 
 from idsice_core.study import OUTPUTS, STUDY_LIMITS, Study, study_json_schema
@@ -41,6 +41,7 @@ from idsice_core.study import OUTPUTS, STUDY_LIMITS, Study, study_json_schema
 from app.batch import StudyJob, make_backend
 from app.batch.results import csv_text
 
+from .errors import field_error
 from .models import ErrorOut
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -176,7 +177,7 @@ def _job_or_404(jobs: StudyJobs, job_id: str) -> StudyJob:
     try:
         return jobs.job(job_id)
     except KeyError:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no study job with id {job_id}") from None
+        raise field_error(status.HTTP_404_NOT_FOUND, ["path", "job_id"], f"no study job with id {job_id}") from None
 
 
 def _describe(job_id: str, job: StudyJob) -> dict:

@@ -38,7 +38,7 @@ INVALID_BODIES = {
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
     app = create_api_app(Settings(store_dir=tmp_path_factory.mktemp("store")))
-    with TestClient(app) as c:
+    with TestClient(app, base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -207,7 +207,7 @@ def test_core_refusal_names_the_scenario_field(client, endpoint):
 @pytest.mark.slow
 def test_worker_processes_give_the_same_numbers(tmp_path, baseline_json, evaluated):
     """With IDSICE_EVALUATE_WORKERS the parts run in worker processes: same results, same errors."""
-    with TestClient(create_api_app(Settings(store_dir=tmp_path, evaluate_workers=2))) as pooled:
+    with TestClient(create_api_app(Settings(store_dir=tmp_path, evaluate_workers=2)), base_url="http://127.0.0.1") as pooled:
         assert pooled.app.state.executor is not None
         response = pooled.post(f"{API}/evaluate", json=baseline_json)
         assert response.status_code == 200 and response.json() == evaluated
@@ -247,7 +247,9 @@ def test_get_scenario_invalid_ids(client, bad_id, kind):
 def test_get_scenario_unknown_query_and_missing(client, stored_id):
     assert_error(client.get(f"{API}/scenarios/{stored_id}?format=yaml"), ["query", "format"], "extra_forbidden")
     missing = client.get(f"{API}/scenarios/{'0' * 64}")
-    assert missing.status_code == 404 and "0" * 64 in missing.json()["detail"]
+    assert missing.status_code == 404
+    (item,) = missing.json()["detail"]
+    assert item["loc"] == ["path", "scenario_id"] and item["path"] == "scenario_id" and "0" * 64 in item["msg"]
     assert client.get(f"{API}/scenarios/%2e%2e%2f%2e%2e%2fetc%2fpasswd").status_code in (404, 422)
 
 

@@ -90,7 +90,7 @@ def test_run_matches_post_evaluate_number_for_number(cli_run, tmp_path):
     code, _, _, out_dir = cli_run
     assert code == EXIT_OK
     from_cli = json.loads((out_dir / "results.json").read_text())
-    with TestClient(create_api_app(Settings(store_dir=tmp_path))) as client:
+    with TestClient(create_api_app(Settings(store_dir=tmp_path)), base_url="http://127.0.0.1") as client:
         response = client.post("/api/v1/evaluate", json=baseline_scenario().to_json_dict())
     assert response.status_code == 200
     assert from_cli == response.json()  # exact equality of every float, list and flag

@@ -8,7 +8,7 @@ from app.server import create_app
 
 
 def test_dashboard_links_resolve():
-    with TestClient(create_app()) as client:
+    with TestClient(create_app(), base_url="http://127.0.0.1") as client:
         page = client.get("/").text
         links = set(re.findall(r'<a class="button" href="([^"]+)"', page))
         assert links == {"study.html", "docs"}

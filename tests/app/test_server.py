@@ -21,7 +21,7 @@ from idsice_core.scenario import baseline_scenario
 
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app()) as c:
+    with TestClient(create_app(), base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -158,7 +158,7 @@ def test_update_draws_only_the_sessions_viewer(baseline_json):
 
     hub = start_viewer("127.0.0.1", 0)
     try:
-        with TestClient(create_app(viewer=hub)) as c:
+        with TestClient(create_app(viewer=hub), base_url="http://127.0.0.1") as c:
             a, b = _session(c), _session(c)
             assert c.post("/live/sessions").json()["viewer_port"] == hub.port
             sockets = [_open_viewer(hub.port, s) for s in (a, b)]
@@ -199,7 +199,7 @@ def test_playback_frames_follow_the_recorded_runs(baseline_json):
 
     hub = start_viewer("127.0.0.1", 0)
     try:
-        with TestClient(create_app(viewer=hub)) as c:
+        with TestClient(create_app(viewer=hub), base_url="http://127.0.0.1") as c:
             sid = _session(c)
             ws = _open_viewer(hub.port, sid)
             assert hub.wait_for_viewer(sid)

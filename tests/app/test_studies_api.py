@@ -42,7 +42,7 @@ def settings(tmp_path, monkeypatch):
 @pytest.fixture
 def client(settings):
     app = create_api_app(settings)
-    with TestClient(app) as c:
+    with TestClient(app, base_url="http://127.0.0.1") as c:
         yield c
     jobs = getattr(app.state, "study_jobs", None)
     if jobs is not None:
@@ -179,7 +179,7 @@ def test_a_job_found_running_after_a_restart_is_interrupted_and_resumable(settin
     job = StudyJob(directory / job_id, load_study(STUDY))
     job.mark("running")  # as left by a server that stopped mid-run
     app = create_api_app(settings)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         status = client.get(f"/api/v1/studies/{job_id}").json()
         assert status["state"] == "interrupted" and "server stopped" in status["error"]
         client.post(f"/api/v1/studies/{job_id}/resume")

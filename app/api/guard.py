@@ -1,0 +1,133 @@
+"""``RequestGuard``: the checks every HTTP request passes before any route sees it.
+
+- **Host** (DNS rebinding): a server bound to a loopback address answers only requests
+  whose ``Host`` header names a loopback host (``127.0.0.1``, ``localhost``, ``::1``), so a
+  web page whose domain is re-pointed at 127.0.0.1 cannot reach the API. Other binds accept
+  any host unless ``IDSICE_ALLOWED_HOSTS`` lists them. Answer: 400 at ``["header", "host"]``.
+- **Origin** (cross-site requests): a state-changing request (POST, PUT, PATCH, DELETE) that a
+  browser sends from another origin is refused unless ``IDSICE_CORS_ORIGINS`` lists that
+  origin. Requests without an ``Origin`` header (curl, scripts) are not browser requests and
+  pass. Answer: 403 at ``["header", "origin"]``.
+- **Body size**: a body longer than ``IDSICE_MAX_BODY_BYTES`` (default 1 MiB) is refused
+  from its ``Content-Length`` before it is read, or as soon as a chunked body passes the
+  limit. Answer: 413 at ``["body"]``.
+
+The answers use the API's error body (:func:`app.api.errors.error_body`).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import json
+from urllib.parse import urlsplit
+
+from .errors import error_body, field_error
+
+UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def is_loopback(host: str) -> bool:
+    """True for ``localhost`` and loopback IP addresses (127.0.0.0/8, ::1)."""
+    host = host.strip("[]").lower()
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def hostname_of(host_header: str) -> str:
+    """The host name of a ``Host`` header value, without port or IPv6 brackets, lower case."""
+    parsed = urlsplit(f"//{host_header}")
+    try:
+        return (parsed.hostname or "").lower()
+    except ValueError:
+        return ""
+
+
+def allowed_hosts_for(settings) -> frozenset[str] | None:
+    """Host names the server answers to; None = any (a non-loopback bind without a list)."""
+    if settings.allowed_hosts is not None:
+        return frozenset(h.strip("[]").lower() for h in settings.allowed_hosts)
+    return frozenset(LOOPBACK_HOSTS) if is_loopback(settings.host) else None
+
+
+class RequestGuard:
+    """Pure ASGI middleware applying the Host, Origin and body-size checks (see the module docstring)."""
+
+    def __init__(self, app, *, allowed_hosts: frozenset[str] | None, cors_origins: list[str], max_body_bytes: int) -> None:
+        self.app = app
+        self.allowed_hosts = allowed_hosts
+        self.cors_origins = frozenset(o.rstrip("/").lower() for o in cors_origins)
+        self.max_body_bytes = max_body_bytes
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+        host = headers.get("host", "")
+        rejection = self._check_host(host) or self._check_origin(scope["method"], headers.get("origin"), host, scope)
+        if rejection is None:
+            rejection = self._check_length(headers.get("content-length"))
+        if rejection is not None:
+            await _answer(send, *rejection)
+            return
+        await self.app(scope, self._capped(receive), send)
+
+    def _check_host(self, host: str):
+        if self.allowed_hosts is None or hostname_of(host) in self.allowed_hosts:
+            return None
+        allowed = ", ".join(sorted(self.allowed_hosts))
+        return 400, ["header", "host"], f"Host {host!r} is not served here (allowed: {allowed}; set IDSICE_ALLOWED_HOSTS to add one)", "host_not_allowed"
+
+    def _check_origin(self, method: str, origin: str | None, host: str, scope):
+        if method not in UNSAFE_METHODS or origin is None:
+            return None
+        origin_norm = origin.rstrip("/").lower()
+        scheme = scope.get("scheme", "http")
+        if origin_norm == f"{scheme}://{host}".lower() or origin_norm in self.cors_origins:
+            return None
+        return 403, ["header", "origin"], (f"cross-origin {method} from {origin!r} refused; only the dashboard's own origin "
+                                           "or one listed in IDSICE_CORS_ORIGINS may change state"), "origin_not_allowed"
+
+    def _check_length(self, length: str | None):
+        if length is None:
+            return None
+        try:
+            n = int(length)
+        except ValueError:
+            return 400, ["header", "content-length"], f"Content-Length must be a whole number of bytes, got {length!r}", "invalid_length"
+        if n > self.max_body_bytes:
+            return _too_large(n, self.max_body_bytes)
+        return None
+
+    def _capped(self, receive):
+        """``receive`` that fails with a 413 once a (chunked) body passes the limit."""
+        received = 0
+        limit = self.max_body_bytes
+
+        async def capped_receive():
+            nonlocal received
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > limit:
+                    status, loc, msg, kind = _too_large(received, limit)
+                    raise field_error(status, loc, msg, kind)
+            return message
+
+        return capped_receive
+
+
+def _too_large(n: int, limit: int):
+    return 413, ["body"], f"request body of {n} bytes or more exceeds the limit of {limit} bytes (IDSICE_MAX_BODY_BYTES)", "body_too_large"
+
+
+async def _answer(send, status: int, loc: list, msg: str, kind: str) -> None:
+    body = json.dumps(error_body(loc, msg, kind)).encode("utf-8")
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+    await send({"type": "http.response.body", "body": body})
