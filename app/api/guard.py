@@ -39,9 +39,11 @@ def is_loopback(host: str) -> bool:
 
 
 def hostname_of(host_header: str) -> str:
-    """The host name of a ``Host`` header value, without port or IPv6 brackets, lower case."""
+    """The host name of a ``Host`` header value, without port or IPv6 brackets, lower case;
+    ``""`` for a malformed value (e.g. a non-numeric port)."""
     parsed = urlsplit(f"//{host_header}")
     try:
+        parsed.port  # noqa: B018 - raises ValueError for a malformed port
         return (parsed.hostname or "").lower()
     except ValueError:
         return ""
