@@ -56,6 +56,15 @@ async def _request_validation(request: Request, exc: RequestValidationError) -> 
     return JSONResponse({"detail": items}, status_code=UNPROCESSABLE)
 
 
+def _unreadable_body(exc: StarletteHTTPException) -> JSONResponse | None:
+    """FastAPI's 400 for a body that ``json.loads`` cannot even decode (bytes that are not
+    UTF-8/16/32), as the 422 ``json_invalid`` at ``["body"]`` that other bad JSON gets."""
+    if exc.status_code != 400 or not isinstance(exc.__cause__, UnicodeDecodeError):
+        return None
+    msg = f"JSON decode error: the body is not UTF-8 text ({exc.__cause__.reason} at byte {exc.__cause__.start})"
+    return JSONResponse(error_body(["body"], msg, "json_invalid"), status_code=UNPROCESSABLE)
+
+
 async def _validation(request: Request, exc: ValidationError) -> JSONResponse:
     # A scenario validated inside a handler (e.g. a stored file): not a request field.
     return JSONResponse({"detail": describe_errors(exc, prefix=("scenario",))}, status_code=UNPROCESSABLE)
@@ -70,6 +79,9 @@ _ROUTE_LOC = {404: ["url"], 405: ["method"]}
 
 async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
     """Any other HTTP error (unknown route, wrong method, missing resource) in the same shape."""
+    unreadable = _unreadable_body(exc)
+    if unreadable is not None:
+        return unreadable
     if isinstance(exc.detail, list):
         body = {"detail": exc.detail}
     else:

@@ -126,6 +126,14 @@ def test_invalid_json_answers_422(client, endpoint):
 
 
 @pytest.mark.parametrize("endpoint", SCENARIO_ENDPOINTS)
+def test_body_that_is_not_text_answers_422_at_body(client, endpoint):
+    """Found by fuzzing: bytes that are not UTF-8 were FastAPI's 400 at ``["request"]``, naming no field."""
+    response = client.post(f"{API}{endpoint}", content=b"\x96\x9b\xc0\x12<", headers={"content-type": "application/json"})
+    item = assert_error(response, ["body"], "json_invalid")
+    assert "not UTF-8" in item["msg"] and "byte 0" in item["msg"] and item["path"] == ""
+
+
+@pytest.mark.parametrize("endpoint", SCENARIO_ENDPOINTS)
 @pytest.mark.parametrize("body, loc, limit", [
     ({"attitude": {"duration_s": 1e6}}, ["body", "attitude", "duration_s"], "attitude_duration_s_max"),
     ({"attitude": {"duration_s": 20000, "control_period_s": 0.1}}, ["body", "attitude", "control_period_s"], "attitude_steps_max"),
