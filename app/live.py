@@ -51,7 +51,7 @@ from idsice_core import evaluate as ev
 from idsice_core.environment import cd_face_on_profile
 from idsice_core.errors import IdsiceError
 from idsice_core.frame import frame_check
-from idsice_core.scenario import FrameSpec, Scenario, SpacecraftSpec
+from idsice_core.scenario import FrameSpec, Integer, Number, Scenario, SpacecraftSpec
 
 from app.api.errors import field_error
 from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
@@ -76,14 +76,14 @@ class ViewState(BaseModel):
 
     mode: Literal["CS", "DEPLOY", "OF", "AC", "DO"] = "OF"
     view: Literal["spacecraft", "orbit"] = "spacecraft"
-    exaggeration: float = Field(1.0, ge=1.0, le=1000.0, description="multiplies the drawn attitude angles in AC")
-    t_s: float = Field(0.0, ge=0.0, le=1e9, description="playback time, s")
+    exaggeration: Number = Field(1.0, ge=1.0, le=1000.0, description="multiplies the drawn attitude angles in AC")
+    t_s: Number = Field(0.0, ge=0.0, le=1e9, description="playback time, s")
 
 
 class UpdateIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    seq: int = Field(ge=0, description="the page's state sequence number")
+    seq: Integer = Field(ge=0, description="the page's state sequence number")
     scenario: Scenario
     view: ViewState = ViewState()
 
@@ -91,7 +91,7 @@ class UpdateIn(BaseModel):
 class RefineIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    seq: int = Field(ge=0)
+    seq: Integer = Field(ge=0)
     scenario: Scenario
     parts: list[Literal["attitude", "deorbit", "track", "lifetime", "authority"]] = Field(default_factory=lambda: list(REFINE_PARTS))
 
@@ -99,7 +99,7 @@ class RefineIn(BaseModel):
 class FrameIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    seq: int = Field(ge=0, description="the page's playback-frame counter")
+    seq: Integer = Field(ge=0, description="the page's playback-frame counter")
     view: ViewState
 
 

@@ -1,7 +1,8 @@
 """The IDSICE scenario, schema ``idsice-scenario/1``: one validated model for files, API and UI.
 
 A scenario is the boundary format of IDSICE: units are in the field names (``altitude_km``,
-``stuck_deg``), every numeric field is bounded, unknown fields are rejected, and every
+``stuck_deg``), every numeric field is bounded, unknown fields are rejected, values keep
+their JSON types (``true`` is not 1, ``"1.5"`` is not 1.5, a number is not a date), and every
 omitted field takes the value of the paper's baseline (Qu, Xu, Luo 2019):
 
 - spacecraft: the section 3.1 design, with Table 1's inertia as an override
@@ -24,10 +25,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from datetime import datetime, timezone
 from typing import Annotated, Any, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .environment import DEFAULT_EPOCH
@@ -52,6 +54,32 @@ _FRAME = FrameMaterial()
 _EPOCH_DEFAULT = datetime.fromisoformat(str(DEFAULT_EPOCH.astype("datetime64[s]"))).replace(tzinfo=timezone.utc)
 _EPOCH_MIN = datetime(1950, 1, 1, tzinfo=timezone.utc)
 _EPOCH_MAX = datetime(2100, 12, 31, tzinfo=timezone.utc)
+_DATE_TIME_START = re.compile(r"\d{4}-\d{2}-\d{2}[Tt ]\d{2}:\d{2}")
+
+
+def _json_typed(error_type: str, message: str):
+    """A before-validator refusing what a JSON Schema number, integer or numeric enum excludes
+    but pydantic's lax mode would convert: ``true``/``false`` (to 1/0) and strings (``"1.5"``)."""
+
+    def refuse(value):
+        if isinstance(value, (bool, str, bytes)):
+            raise PydanticCustomError(error_type, message)
+        return value
+
+    return BeforeValidator(refuse)
+
+
+JSON_NUMBER = _json_typed("float_type", "Input should be a valid number")
+JSON_INTEGER = _json_typed("int_type", "Input should be a valid integer")
+#: A JSON number (an int or float; not a boolean, not a string): the type of every float field.
+#: Inside another type, put the bounds before the check, ``Annotated[float, Field(...), JSON_NUMBER]``
+#: (after it, pydantic writes them into the JSON Schema under their Python names).
+Number = Annotated[float, JSON_NUMBER]
+#: A JSON integer (4 or 4.0; not a boolean, not a string): the type of every int field.
+Integer = Annotated[int, JSON_INTEGER]
+#: Number or null, Integer or null (the check outside the union keeps the bounds in the JSON Schema).
+OptionalNumber = Annotated[float | None, JSON_NUMBER]
+OptionalInteger = Annotated[int | None, JSON_INTEGER]
 
 
 class _Section(BaseModel):
@@ -70,21 +98,21 @@ def _cross_error(loc: tuple, message: str, value: Any) -> ValidationError:
     )
 
 
-Inertia = Annotated[float, Field(gt=0.0, le=1e6, description="principal moment, kg m^2")]
+Inertia = Annotated[float, Field(gt=0.0, le=1e6, description="principal moment, kg m^2"), JSON_NUMBER]
 
 
 class SpacecraftSpec(_Section):
     """Geometry and masses (paper section 3.1, Eq. 15). Lengths in m, masses in kg."""
 
-    cubesat_edge_m: float = Field(0.1, gt=0.0, le=10.0, description="CubeSat edge a, m")
-    cubesat_mass_kg: float = Field(1.33, gt=0.0, le=1000.0, description="CubeSat mass m1, kg")
-    sail_count: int = Field(4, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
-    sail_length_m: float = Field(8.0, gt=0.0, le=100.0, description="sail length l along z_b, m")
-    sail_width_m: float = Field(2.0, gt=0.0, le=100.0, description="sail width w along y_b, m")
-    sail_mass_kg: float = Field(0.0, ge=0.0, le=100.0, description="mass of one sail m3, kg")
-    element_mass_kg: float = Field(0.0125, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
-    frame_mass_kg: float = Field(0.57, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
-    sail_scale: float = Field(
+    cubesat_edge_m: Number = Field(0.1, gt=0.0, le=10.0, description="CubeSat edge a, m")
+    cubesat_mass_kg: Number = Field(1.33, gt=0.0, le=1000.0, description="CubeSat mass m1, kg")
+    sail_count: Integer = Field(4, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
+    sail_length_m: Number = Field(8.0, gt=0.0, le=100.0, description="sail length l along z_b, m")
+    sail_width_m: Number = Field(2.0, gt=0.0, le=100.0, description="sail width w along y_b, m")
+    sail_mass_kg: Number = Field(0.0, ge=0.0, le=100.0, description="mass of one sail m3, kg")
+    element_mass_kg: Number = Field(0.0125, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
+    frame_mass_kg: Number = Field(0.57, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
+    sail_scale: Number = Field(
         1.0, gt=0.0, le=16.0,
         description="multiplies each sail's area, keeping its aspect ratio (Fig. 14); applied to sail_length_m and sail_width_m",
     )
@@ -97,19 +125,19 @@ class SpacecraftSpec(_Section):
 class SurfaceSpec(_Section):
     """Gas-surface interaction of the sail film (Eq. 11)."""
 
-    sigma_n: float = Field(1.0, ge=0.0, le=1.0, description="normal accommodation coefficient")
-    sigma_t: float = Field(1.0, ge=0.0, le=1.0, description="tangential accommodation coefficient")
-    wall_temperature_K: float = Field(300.0, gt=0.0, le=5000.0, description="sail temperature Tw, K")
+    sigma_n: Number = Field(1.0, ge=0.0, le=1.0, description="normal accommodation coefficient")
+    sigma_t: Number = Field(1.0, ge=0.0, le=1.0, description="tangential accommodation coefficient")
+    wall_temperature_K: Number = Field(300.0, gt=0.0, le=5000.0, description="sail temperature Tw, K")
     faces: Literal["two", "one"] = Field("two", description='"two": both faces of the thin sail; "one": windward only (the paper)')
 
 
 class SolarCycleSpec(_Section):
     """Sinusoidal solar cycle for the orbit and lifetime models (idsice_core.solar.SolarCycle)."""
 
-    f107_min: float = Field(70.0, ge=0.0, le=400.0, description="F10.7 at solar minimum, sfu")
-    f107_max: float = Field(200.0, ge=0.0, le=400.0, description="F10.7 at solar maximum, sfu")
-    period_days: float = Field(11.0 * 365.25, ge=365.0, le=20000.0, description="cycle length, days")
-    phase_deg: float = Field(0.0, ge=0.0, le=360.0, description="phase at the epoch, deg: 0 at minimum, 180 at maximum")
+    f107_min: Number = Field(70.0, ge=0.0, le=400.0, description="F10.7 at solar minimum, sfu")
+    f107_max: Number = Field(200.0, ge=0.0, le=400.0, description="F10.7 at solar maximum, sfu")
+    period_days: Number = Field(11.0 * 365.25, ge=365.0, le=20000.0, description="cycle length, days")
+    phase_deg: Number = Field(0.0, ge=0.0, le=360.0, description="phase at the epoch, deg: 0 at minimum, 180 at maximum")
 
     @model_validator(mode="after")
     def _max_above_min(self) -> "SolarCycleSpec":
@@ -126,13 +154,21 @@ class EnvironmentSpec(_Section):
     """
 
     atmosphere: Literal["nrlmsis2.1", "exponential"] = "nrlmsis2.1"
-    f107: float = Field(150.0, ge=0.0, le=400.0, description="daily F10.7 of the previous day, sfu")
-    f107a: float = Field(150.0, ge=0.0, le=400.0, description="81-day mean F10.7, sfu")
-    ap: float = Field(4.0, ge=0.0, le=400.0, description="daily Ap index")
+    f107: Number = Field(150.0, ge=0.0, le=400.0, description="daily F10.7 of the previous day, sfu")
+    f107a: Number = Field(150.0, ge=0.0, le=400.0, description="81-day mean F10.7, sfu")
+    ap: Number = Field(4.0, ge=0.0, le=400.0, description="daily Ap index")
     epoch: datetime = Field(_EPOCH_DEFAULT, description="ISO 8601 UTC, e.g. 2019-01-01T00:00:00Z (1950-2100)")
-    latitude_deg: float = Field(0.0, ge=-90.0, le=90.0, description="geodetic latitude of the attitude-model atmosphere, deg")
-    longitude_deg: float = Field(0.0, ge=-180.0, le=360.0, description="longitude of the attitude-model atmosphere, deg")
+    latitude_deg: Number = Field(0.0, ge=-90.0, le=90.0, description="geodetic latitude of the attitude-model atmosphere, deg")
+    longitude_deg: Number = Field(0.0, ge=-180.0, le=360.0, description="longitude of the attitude-model atmosphere, deg")
     solar_cycle: SolarCycleSpec | None = Field(None, description="null = constant indices for the orbit and lifetime too")
+
+    @field_validator("epoch", mode="before")
+    @classmethod
+    def _date_time_text(cls, value):
+        # pydantic would also take a number, or a string of digits, as Unix time: the schema says date-time text
+        if isinstance(value, datetime) or (isinstance(value, str) and _DATE_TIME_START.match(value)):
+            return value
+        raise PydanticCustomError("datetime_type", "epoch must be an ISO 8601 date and time, e.g. 2019-01-01T00:00:00Z")
 
     @field_validator("epoch")
     @classmethod
@@ -148,9 +184,9 @@ class EnvironmentSpec(_Section):
 class LqrSpec(_Section):
     """LQR weights of section 4.1: Q = diag((180/pi)^2 q_angle I3, (180/pi)^2 q_rate I3), R = r I3."""
 
-    q_angle: float = Field(1.0, ge=0.0, le=1e12, description="weight on the Euler angles (paper: 1)")
-    q_rate: float = Field(0.0, ge=0.0, le=1e12, description="weight on the Euler rates (paper: 0)")
-    r: float = Field(1e12, gt=0.0, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
+    q_angle: Number = Field(1.0, ge=0.0, le=1e12, description="weight on the Euler angles (paper: 1)")
+    q_rate: Number = Field(0.0, ge=0.0, le=1e12, description="weight on the Euler rates (paper: 0)")
+    r: Number = Field(1e12, gt=0.0, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
     horizon: Literal["infinite", "finite"] = Field(
         "infinite", description='"infinite": algebraic Riccati; "finite": Eq. (33) with K(t_f) = 0 at t_f = duration_s'
     )
@@ -159,32 +195,32 @@ class LqrSpec(_Section):
 class FailedElementSpec(_Section):
     """An element stuck at a fixed angle (frames.py numbering)."""
 
-    sail: int = Field(ge=0, le=int(LIMITS["sail_count_max"]) - 1, description="sail index 0..n-1, in order of increasing y_b")
-    element: Literal[1, 2] = Field(description="1: top, z = +l/2; 2: bottom, z = -l/2")
-    stuck_deg: float = Field(ge=-180.0, le=180.0, description="angle the element is stuck at, deg (0 = face-on)")
+    sail: Integer = Field(ge=0, le=int(LIMITS["sail_count_max"]) - 1, description="sail index 0..n-1, in order of increasing y_b")
+    element: Annotated[Literal[1, 2], _json_typed("literal_error", "Input should be 1 or 2")] = Field(description="1: top, z = +l/2; 2: bottom, z = -l/2")
+    stuck_deg: Number = Field(ge=-180.0, le=180.0, description="angle the element is stuck at, deg (0 = face-on)")
 
 
-Angle3 = tuple[
-    Annotated[float, Field(ge=-180.0, le=180.0)], Annotated[float, Field(ge=-180.0, le=180.0)], Annotated[float, Field(ge=-180.0, le=180.0)]
-]
-Rate3 = tuple[Annotated[float, Field(ge=-10.0, le=10.0)], Annotated[float, Field(ge=-10.0, le=10.0)], Annotated[float, Field(ge=-10.0, le=10.0)]]
+_Angle = Annotated[float, Field(ge=-180.0, le=180.0), JSON_NUMBER]
+_Rate = Annotated[float, Field(ge=-10.0, le=10.0), JSON_NUMBER]
+Angle3 = tuple[_Angle, _Angle, _Angle]
+Rate3 = tuple[_Rate, _Rate, _Rate]
 
 
 class AttitudeSpec(_Section):
     """Attitude-control case (AC mode), Table 1, on a circular orbit at ``altitude_km``."""
 
-    altitude_km: float = Field(500.0, ge=150.0, le=1000.0, description="circular-orbit altitude, km")
+    altitude_km: Number = Field(500.0, ge=150.0, le=1000.0, description="circular-orbit altitude, km")
     initial_euler_deg: Angle3 = Field((1.0, 1.0, 1.0), description="[roll, pitch, yaw] at t = 0, deg (1-2-3 sequence)")
     initial_rates_deg_s: Rate3 = Field((0.001, 0.001, 0.001), description="Euler-angle rates at t = 0, deg/s")
-    duration_s: float = Field(3000.0, gt=0.0, le=LIMITS["attitude_duration_s_max"], description="simulated time, s")
-    control_period_s: float = Field(
+    duration_s: Number = Field(3000.0, gt=0.0, le=LIMITS["attitude_duration_s_max"], description="simulated time, s")
+    control_period_s: Number = Field(
         1.0, ge=LIMITS["attitude_control_period_s_min"], le=600.0, description="control (zero-order-hold) period, s"
     )
     lqr: LqrSpec = LqrSpec()
     failed_elements: list[FailedElementSpec] = Field(
         default_factory=list, max_length=int(LIMITS["failed_elements_max"]), description="stuck elements"
     )
-    series_points: int = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
+    series_points: Integer = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
 
     @field_validator("control_period_s")
     @classmethod
@@ -214,24 +250,24 @@ class AttitudeSpec(_Section):
 class MotorSpec(_Section):
     """Stepper motor of each element, Table 2 (OT-16GA030PA-115)."""
 
-    rated_power_W: float = Field(0.36, gt=0.0, le=100.0, description="rated power, W")
-    rated_speed_rpm: float = Field(34.0, gt=0.0, le=10000.0, description="rated speed, rpm")
-    rated_torque_mNm: float = Field(23.52, gt=0.0, le=10000.0, description="rated torque, mN m")
-    step_deg: float = Field(0.0, ge=0.0, lt=90.0, description="step angle, deg; 0 = no quantisation")
+    rated_power_W: Number = Field(0.36, gt=0.0, le=100.0, description="rated power, W")
+    rated_speed_rpm: Number = Field(34.0, gt=0.0, le=10000.0, description="rated speed, rpm")
+    rated_torque_mNm: Number = Field(23.52, gt=0.0, le=10000.0, description="rated torque, mN m")
+    step_deg: Number = Field(0.0, ge=0.0, lt=90.0, description="step angle, deg; 0 = no quantisation")
 
 
 class FrameSpec(_Section):
     """Inflatable frame (section 5.1, Eqs. 34-37); defaults documented in idsice_core.frame."""
 
-    gas_moles: float = Field(DEFAULT_GAS_MOLES, ge=0.0, le=1e4, description="gas in the frame, mol")
-    tube_inner_radius_m: float = Field(_FRAME.tube_inner_radius_m, gt=0.0, le=1.0, description="tube inner radius r, m")
-    wall_thickness_m: float = Field(_FRAME.wall_thickness_m, gt=0.0, le=0.1, description="wall thickness d, m")
-    wall_modulus_Pa: float = Field(_FRAME.wall_modulus_Pa, gt=0.0, le=1e12, description="wall Young's modulus E2, Pa")
-    allowable_stress_Pa: float = Field(_FRAME.allowable_stress_Pa, gt=0.0, le=1e11, description="allowable stress [sigma], Pa")
-    deflection_ratio: float = Field(_FRAME.deflection_ratio, gt=0.0, le=1.0, description="allowable deflection / span, epsilon")
-    gas_gamma: float = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
-    gas_temperature_K: float = Field(_FRAME.gas_temperature_K, gt=0.0, le=1000.0, description="gas temperature T, K")
-    load_altitude_km: float | None = Field(
+    gas_moles: Number = Field(DEFAULT_GAS_MOLES, ge=0.0, le=1e4, description="gas in the frame, mol")
+    tube_inner_radius_m: Number = Field(_FRAME.tube_inner_radius_m, gt=0.0, le=1.0, description="tube inner radius r, m")
+    wall_thickness_m: Number = Field(_FRAME.wall_thickness_m, gt=0.0, le=0.1, description="wall thickness d, m")
+    wall_modulus_Pa: Number = Field(_FRAME.wall_modulus_Pa, gt=0.0, le=1e12, description="wall Young's modulus E2, Pa")
+    allowable_stress_Pa: Number = Field(_FRAME.allowable_stress_Pa, gt=0.0, le=1e11, description="allowable stress [sigma], Pa")
+    deflection_ratio: Number = Field(_FRAME.deflection_ratio, gt=0.0, le=1.0, description="allowable deflection / span, epsilon")
+    gas_gamma: Number = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
+    gas_temperature_K: Number = Field(_FRAME.gas_temperature_K, gt=0.0, le=1000.0, description="gas temperature T, K")
+    load_altitude_km: OptionalNumber = Field(
         None, ge=100.0, le=1000.0,
         description="altitude of the load case (sails face-on, DO), km; null = the orbit's perigee_alt_km",
     )
@@ -240,12 +276,12 @@ class FrameSpec(_Section):
 class OrbitSpec(_Section):
     """Initial osculating orbit of the de-orbit phase, Table 3. Altitudes above the ellipsoid's equatorial radius."""
 
-    perigee_alt_km: float = Field(330.0, ge=100.0, le=1000.0, description="perigee altitude, km")
-    apogee_alt_km: float = Field(685.0, ge=100.0, le=1000.0, description="apogee altitude, km")
-    inclination_deg: float = Field(9.0, ge=0.0, le=180.0, description="inclination, deg")
-    raan_deg: float = Field(0.0, ge=0.0, le=360.0, description="right ascension of the ascending node, deg")
-    arg_perigee_deg: float = Field(0.0, ge=0.0, le=360.0, description="argument of perigee, deg")
-    true_anomaly_deg: float = Field(0.0, ge=0.0, le=360.0, description="true anomaly at the epoch, deg")
+    perigee_alt_km: Number = Field(330.0, ge=100.0, le=1000.0, description="perigee altitude, km")
+    apogee_alt_km: Number = Field(685.0, ge=100.0, le=1000.0, description="apogee altitude, km")
+    inclination_deg: Number = Field(9.0, ge=0.0, le=180.0, description="inclination, deg")
+    raan_deg: Number = Field(0.0, ge=0.0, le=360.0, description="right ascension of the ascending node, deg")
+    arg_perigee_deg: Number = Field(0.0, ge=0.0, le=360.0, description="argument of perigee, deg")
+    true_anomaly_deg: Number = Field(0.0, ge=0.0, le=360.0, description="true anomaly at the epoch, deg")
 
     @model_validator(mode="after")
     def _apogee_above_perigee(self) -> "OrbitSpec":
@@ -262,12 +298,12 @@ class DeorbitSpec(_Section):
     """De-orbit case (Table 3): ballistic data and stop conditions."""
 
     mode: Literal["DO", "OF", "CS"] = Field("DO", description="DO: sails face-on; OF: edge-on; CS: stowed 1U cube")
-    mass_kg: float | None = Field(2.0, gt=0.0, le=1000.0, description="mass, kg; null = the spacecraft's total mass")
-    cd: float | None = Field(2.2, gt=0.0, le=10.0, description="drag coefficient; null = from the free-molecular model (Eq. 28)")
-    area_m2: float | None = Field(64.0, gt=0.0, le=1e4, description="drag reference area, m^2; null = from geometry and mode")
-    end_alt_km: float = Field(100.0, ge=80.0, le=200.0, description="altitude counted as re-entry, km")
-    max_days: float = Field(30.0, gt=0.0, le=LIMITS["deorbit_max_days_max"], description="longest propagation, days")
-    series_points: int = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
+    mass_kg: OptionalNumber = Field(2.0, gt=0.0, le=1000.0, description="mass, kg; null = the spacecraft's total mass")
+    cd: OptionalNumber = Field(2.2, gt=0.0, le=10.0, description="drag coefficient; null = from the free-molecular model (Eq. 28)")
+    area_m2: OptionalNumber = Field(64.0, gt=0.0, le=1e4, description="drag reference area, m^2; null = from geometry and mode")
+    end_alt_km: Number = Field(100.0, ge=80.0, le=200.0, description="altitude counted as re-entry, km")
+    max_days: Number = Field(30.0, gt=0.0, le=LIMITS["deorbit_max_days_max"], description="longest propagation, days")
+    series_points: Integer = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
 
 
 class Scenario(_Section):

@@ -67,7 +67,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from pydantic_core import InitErrorDetails, PydanticCustomError
 from scipy.special import ndtr, ndtri
 
-from .scenario import Scenario, baseline_scenario, describe_errors
+from .scenario import JSON_NUMBER, Integer, OptionalInteger, Scenario, baseline_scenario, describe_errors
 
 STUDY_SCHEMA_ID = "idsice-study/1"
 
@@ -170,7 +170,7 @@ class _StudySection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-Bound = Annotated[float, Field(ge=-1e12, le=1e12)]
+Bound = Annotated[float, Field(ge=-1e12, le=1e12), JSON_NUMBER]
 
 
 class RangeSpec(_StudySection):
@@ -178,7 +178,7 @@ class RangeSpec(_StudySection):
 
     start: Bound
     stop: Bound
-    num: int = Field(ge=1, le=STUDY_LIMITS["values_per_axis_max"], description="number of points (>= 1)")
+    num: Integer = Field(ge=1, le=STUDY_LIMITS["values_per_axis_max"], description="number of points (>= 1)")
     spacing: Literal["linear", "log"] = "linear"
 
     @model_validator(mode="after")
@@ -212,9 +212,9 @@ class DistributionSpec(_StudySection):
     low: Bound | None = None
     high: Bound | None = None
     mean: Bound | None = None
-    std: Annotated[float, Field(gt=0, le=1e12)] | None = None
-    median: Annotated[float, Field(gt=0, le=1e12)] | None = None
-    sigma: Annotated[float, Field(gt=0, le=100)] | None = None
+    std: Annotated[float, Field(gt=0, le=1e12), JSON_NUMBER] | None = None
+    median: Annotated[float, Field(gt=0, le=1e12), JSON_NUMBER] | None = None
+    sigma: Annotated[float, Field(gt=0, le=100), JSON_NUMBER] | None = None
 
     @model_validator(mode="after")
     def _parameters(self) -> "DistributionSpec":
@@ -357,8 +357,8 @@ class Design(_StudySection):
     """How axis values combine into cases."""
 
     kind: Literal["grid", "random", "lhs"] = Field("grid", description="grid: full factorial; random: Monte Carlo; lhs: Latin hypercube")
-    samples: int | None = Field(None, ge=1, le=2**31, description="number of cases (random and lhs); at most cases_max")
-    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of numpy's PCG64 generator")
+    samples: OptionalInteger = Field(None, ge=1, le=2**31, description="number of cases (random and lhs); at most cases_max")
+    seed: Integer = Field(0, ge=0, le=2**63 - 1, description="seed of numpy's PCG64 generator")
 
     @model_validator(mode="after")
     def _samples(self) -> "Design":

@@ -24,7 +24,7 @@ NO_INPUT_ENDPOINTS = ["/health", "/limits", "/scenario-schema", "/scenarios/base
 
 # (body, expected loc, expected error type): wrong type, out of bounds, unknown field, and more
 INVALID_BODIES = {
-    "wrong_type": ({"attitude": {"duration_s": "long"}}, ["body", "attitude", "duration_s"], "float_parsing"),
+    "wrong_type": ({"attitude": {"duration_s": "long"}}, ["body", "attitude", "duration_s"], "float_type"),
     "wrong_type_nested": ({"attitude": {"lqr": {"r": [1]}}}, ["body", "attitude", "lqr", "r"], "float_type"),
     "out_of_bounds": ({"spacecraft": {"sail_width_m": -2}}, ["body", "spacecraft", "sail_width_m"], "greater_than"),
     "out_of_bounds_item": ({"attitude": {"initial_euler_deg": [1, 1, 720]}}, ["body", "attitude", "initial_euler_deg", 2], "less_than_equal"),
@@ -32,6 +32,15 @@ INVALID_BODIES = {
     "unknown_top_field": ({"mission": "x"}, ["body", "mission"], "extra_forbidden"),
     "inconsistent": ({"orbit": {"apogee_alt_km": 200}}, ["body", "orbit", "apogee_alt_km"], "inconsistent"),
     "not_an_object": ([1, 2], ["body"], "model_attributes_type"),
+    # found by fuzzing: pydantic's lax mode took what the JSON Schema refuses
+    "bool_for_number": ({"environment": {"f107": False}}, ["body", "environment", "f107"], "float_type"),
+    "bool_for_number_item": ({"attitude": {"initial_rates_deg_s": [0, 0, True]}}, ["body", "attitude", "initial_rates_deg_s", 2], "float_type"),
+    "numeric_string": ({"deorbit": {"mass_kg": "1.5"}}, ["body", "deorbit", "mass_kg"], "float_type"),
+    "bool_for_integer": ({"spacecraft": {"sail_count": True}}, ["body", "spacecraft", "sail_count"], "int_type"),
+    "bool_for_enum_number": ({"attitude": {"failed_elements": [{"sail": 0, "element": True, "stuck_deg": 0}]}},
+                             ["body", "attitude", "failed_elements", 0, "element"], "literal_error"),
+    "number_for_date": ({"environment": {"epoch": 400}}, ["body", "environment", "epoch"], "datetime_type"),
+    "digits_for_date": ({"environment": {"epoch": "1546300800"}}, ["body", "environment", "epoch"], "datetime_type"),
 }
 
 
@@ -116,6 +125,19 @@ def test_invalid_scenarios_answer_422_with_the_field(client, endpoint, case):
     body, loc, kind = INVALID_BODIES[case]
     item = assert_error(client.post(f"{API}{endpoint}", json=body), loc, kind)
     assert item["path"] == ".".join(str(p) for p in loc[1:])
+
+
+def test_live_requests_refuse_booleans_for_numbers(tmp_path):
+    """Found by fuzzing: the live routes took ``true``/``false`` as 1/0 for seq and the view's numbers."""
+    from app.server import create_app
+
+    with TestClient(create_app(Settings(store_dir=tmp_path)), base_url="http://127.0.0.1") as live:
+        session = live.post("/live/sessions").json()["session_id"]
+        response = live.post(f"/live/sessions/{session}/frame", json={"seq": True, "view": {"t_s": False, "exaggeration": "2"}})
+        assert response.status_code == 422, response.text
+        locs = {tuple(item["loc"]): item["type"] for item in response.json()["detail"]}
+        assert locs == {("body", "seq"): "int_type", ("body", "view", "t_s"): "float_type", ("body", "view", "exaggeration"): "float_type"}
+        assert live.post(f"/live/sessions/{session}/frame", json={"seq": 1, "view": {"t_s": 0}}).status_code == 200
 
 
 @pytest.mark.parametrize("endpoint", SCENARIO_ENDPOINTS)

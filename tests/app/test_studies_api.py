@@ -110,6 +110,11 @@ def test_post_starts_a_job_and_results_match_single_evaluation(client):
                         {"path": "deorbit.area_m2", "range": {"start": 10, "stop": 90, "num": 1000}}]},
      "axes", "the limit cases_max is 1000000"),
     ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "values": [0.0]}]}, "axes.0.values.0", "greater than 0"),
+    # found by fuzzing: booleans and numeric strings were taken as numbers
+    ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "range": {"start": 1, "stop": 3, "num": True}}]}, "axes.0.range.num", "valid integer"),
+    ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "range": {"start": "1", "stop": 3, "num": 2}}]}, "axes.0.range.start", "valid number"),
+    ({**STUDY, "axes": [{"path": "deorbit.mass_kg", "values": [False]}]}, "axes.0.values.0", "valid number"),
+    ({**STUDY, "design": {"kind": "random", "samples": 4, "seed": True}}, "design.seed", "valid integer"),
 ])
 def test_invalid_studies_answer_422_naming_the_field(client, body, path, expect):
     r = client.post("/api/v1/studies", json=body)
