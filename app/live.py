@@ -54,6 +54,7 @@ from idsice_core.frame import frame_check
 from idsice_core.scenario import FrameSpec, Integer, Number, Scenario, SpacecraftSpec
 
 from app.api.errors import field_error
+from app.api.models import NOT_JSON, error_responses
 from app.viewer.playback import MODES, VIEWS, AttitudePlayback, DeorbitPlayback, frame_for, playback_duration_s
 
 #: Most live sessions kept at once; the least recently used is dropped beyond this.
@@ -326,6 +327,9 @@ class LiveSessions:
 
 router = APIRouter(prefix="/live", tags=["live dashboard"])
 
+_SESSION_ERRORS = error_responses({404: "no live session with that id (create one with POST /live/sessions)"})
+_BODY_ERRORS = {**_SESSION_ERRORS, **error_responses({422: "invalid request; loc names the field", **NOT_JSON})}
+
 
 def _sessions(request: Request) -> LiveSessions:
     return request.app.state.live
@@ -339,7 +343,7 @@ def _playback(session: LiveSession) -> dict:
     return {"duration_s": playback_duration_s(session.view.mode, session.view.view, session.attitude, session.deorbit)}
 
 
-@router.get("/sessions/{session_id}")
+@router.get("/sessions/{session_id}", responses=_SESSION_ERRORS)
 def session_status(session_id: str, request: Request) -> dict:
     """What the session's viewers show: how many are connected and each one's caption."""
     live = _sessions(request)
@@ -397,7 +401,7 @@ class FastJSONResponse(JSONResponse):
         return json.dumps(content, separators=(",", ":"), allow_nan=False).encode("utf-8")
 
 
-@router.post("/sessions/{session_id}/update", response_class=FastJSONResponse)
+@router.post("/sessions/{session_id}/update", response_class=FastJSONResponse, responses=_BODY_ERRORS)
 def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     """Fast results for a control change, and the 3D view redrawn (see the module docstring)."""
     start = time.perf_counter()
@@ -444,7 +448,7 @@ def update(session_id: str, body: UpdateIn, request: Request) -> dict:
     return FastJSONResponse(out)
 
 
-@router.post("/sessions/{session_id}/refine", response_class=FastJSONResponse)
+@router.post("/sessions/{session_id}/refine", response_class=FastJSONResponse, responses=_BODY_ERRORS)
 def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     """Slow results for the state ``seq``; stops early (``stale``) once a newer state arrives."""
     start = time.perf_counter()
@@ -484,7 +488,7 @@ def refine(session_id: str, body: RefineIn, request: Request) -> dict:
     return FastJSONResponse(out)
 
 
-@router.post("/sessions/{session_id}/frame")
+@router.post("/sessions/{session_id}/frame", responses=_BODY_ERRORS)
 def frame(session_id: str, body: FrameIn, request: Request) -> dict:
     """Redraw the view at a playback time; older frames than the last one drawn are dropped."""
     live = _sessions(request)

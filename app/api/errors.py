@@ -8,7 +8,8 @@ numerical failure included) becomes a 422 with its message as the reason, never 
 
 Every other 4xx has the same body: a missing scenario or job is a 404 at ``["path",
 "scenario_id"]``, an unknown route a 404 at ``["url"]``, a wrong method a 405 at
-``["method"]``; the request guard (:mod:`app.api.guard`) answers 400 / 403 / 413 at
+``["method"]``, a body sent as something other than JSON a 415 at ``["header",
+"content-type"]``; the request guard (:mod:`app.api.guard`) answers 400 / 403 / 413 at
 ``["header", "host"]``, ``["header", "origin"]`` and ``["body"]``.
 """
 
@@ -51,8 +52,24 @@ def _source(request: Request) -> str:
     return "body" if request.method in ("POST", "PUT", "PATCH") else "scenario"
 
 
+UNSUPPORTED_MEDIA_TYPE = 415
+
+
+def _is_json_media_type(content_type: str) -> bool:
+    """FastAPI's rule: ``application/json`` or ``application/*+json`` bodies are parsed as JSON."""
+    media = content_type.split(";", 1)[0].strip().lower()
+    return media == "application/json" or (media.startswith("application/") and media.endswith("+json"))
+
+
 async def _request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-    items = describe_errors(exc.errors(), strip=1)
+    errors = exc.errors()
+    content_type = request.headers.get("content-type")
+    if content_type and not _is_json_media_type(content_type) and any(
+            tuple(e["loc"]) == ("body",) and isinstance(e.get("input"), (bytes, bytearray)) for e in errors):
+        # The body was not parsed at all: the fault is the Content-Type, not a field of the body.
+        msg = f"the body must be sent as JSON (Content-Type: application/json), not as {content_type!r}"
+        return JSONResponse(error_body(["header", "content-type"], msg, "unsupported_media_type"), status_code=UNSUPPORTED_MEDIA_TYPE)
+    items = describe_errors(errors, strip=1)
     return JSONResponse({"detail": items}, status_code=UNPROCESSABLE)
 
 

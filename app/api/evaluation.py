@@ -14,11 +14,11 @@ from idsice_core import evaluate as core
 from idsice_core.scenario import Scenario
 
 from .deps import ExecutorDep
-from .models import AttitudeOut, DeorbitOut, ErrorOut, EvaluationOut, LifetimeOut, SizingOut
+from .models import NOT_JSON, AttitudeOut, DeorbitOut, EvaluationOut, LifetimeOut, SizingOut, error_responses
 
 router = APIRouter(tags=["evaluation"])
 
-_ERRORS = {422: {"model": ErrorOut, "description": "invalid scenario, work limit exceeded or numerical failure"}}
+_ERRORS = error_responses({422: "invalid scenario, work limit exceeded or numerical failure", **NOT_JSON})
 Part = Literal["sizing", "attitude", "deorbit", "lifetime"]
 
 

@@ -166,6 +166,15 @@ class ErrorItem(BaseModel):
 
 
 class ErrorOut(BaseModel):
-    """Body of every 422: one item per error, ``loc`` naming the field."""
+    """Body of every 4xx: one item per error, ``loc`` naming the field."""
 
     detail: list[ErrorItem]
+
+
+#: The 415 of a route with a JSON body: the body was sent with another Content-Type.
+NOT_JSON = {415: 'the body is not sent as JSON; loc is ["header", "content-type"]'}
+
+
+def error_responses(descriptions: dict[int, str]) -> dict[int, dict]:
+    """OpenAPI ``responses`` entries for error statuses, each with the :class:`ErrorOut` body."""
+    return {status: {"model": ErrorOut, "description": text} for status, text in descriptions.items()}

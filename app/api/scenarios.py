@@ -13,12 +13,14 @@ from app.store import ID_PATTERN, ScenarioNotFound
 
 from .deps import StoreDep
 from .errors import field_error
-from .models import ErrorOut, StoredOut
+from .models import NOT_JSON, StoredOut, error_responses
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 
 ScenarioId = Annotated[str, Path(pattern=ID_PATTERN.pattern, description="SHA-256 of the canonical scenario JSON")]
-_ERRORS = {422: {"model": ErrorOut, "description": "invalid input; loc names the field"}}
+_ERRORS = error_responses({422: "invalid input; loc names the field"})
+_BODY_ERRORS = {**_ERRORS, **error_responses(NOT_JSON)}
+_ID_ERRORS = {**_ERRORS, **error_responses({404: "no scenario with that id"})}
 
 
 @router.get("/baseline", response_model=Scenario, response_model_by_alias=True)
@@ -27,7 +29,7 @@ def get_baseline() -> Scenario:
     return baseline_scenario()
 
 
-@router.post("", response_model=StoredOut, status_code=status.HTTP_201_CREATED, responses=_ERRORS)
+@router.post("", response_model=StoredOut, status_code=status.HTTP_201_CREATED, responses=_BODY_ERRORS)
 def store_scenario(scenario: Scenario, store: StoreDep) -> dict:
     """Validate and store a scenario; the id is the hash of its canonical content."""
     scenario_id = store.save(scenario)
@@ -41,14 +43,14 @@ def _load(store, scenario_id: str) -> Scenario:
         raise field_error(status.HTTP_404_NOT_FOUND, ["path", "scenario_id"], f"no scenario with id {scenario_id}") from None
 
 
-@router.get("/{scenario_id}", response_model=Scenario, response_model_by_alias=True, responses=_ERRORS)
+@router.get("/{scenario_id}", response_model=Scenario, response_model_by_alias=True, responses=_ID_ERRORS)
 def get_scenario(scenario_id: ScenarioId, store: StoreDep) -> Scenario:
     """A stored scenario."""
     return _load(store, scenario_id)
 
 
 @router.get(
-    "/{scenario_id}/results.csv", response_class=Response, responses={**_ERRORS, 200: {"content": {"text/csv": {}}}},
+    "/{scenario_id}/results.csv", response_class=Response, responses={**_ID_ERRORS, 200: {"content": {"text/csv": {}}}},
 )
 def get_results_csv(
     scenario_id: ScenarioId,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 
 import jsonschema
 import pytest
@@ -127,6 +128,23 @@ def test_invalid_scenarios_answer_422_with_the_field(client, endpoint, case):
     assert item["path"] == ".".join(str(p) for p in loc[1:])
 
 
+@pytest.mark.parametrize("endpoint", SCENARIO_ENDPOINTS)
+def test_body_not_sent_as_json_answers_415_at_the_content_type(client, endpoint, baseline_json):
+    """Found by fuzzing: JSON sent as another media type was a 422 at ``["body"]`` ("valid dictionary")."""
+    response = client.post(f"{API}{endpoint}", content=json.dumps(baseline_json), headers={"content-type": "text/plain"})
+    item = assert_error(response, ["header", "content-type"], "unsupported_media_type", status=415)
+    assert item["path"] == "content-type" and "'text/plain'" in item["msg"]
+    documented = client.get("/openapi.json").json()["paths"][API + endpoint]["post"]["responses"]
+    assert documented["415"]["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorOut"}
+
+
+@pytest.mark.parametrize("path", ["/scenarios/{scenario_id}", "/scenarios/{scenario_id}/results.csv"])
+def test_openapi_documents_the_404_of_a_missing_scenario(client, path):
+    """Found by fuzzing: the 404 of an unknown id was not in the schema."""
+    documented = client.get("/openapi.json").json()["paths"][API + path]["get"]["responses"]
+    assert documented["404"]["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorOut"}
+
+
 def test_live_requests_refuse_booleans_for_numbers(tmp_path):
     """Found by fuzzing: the live routes took ``true``/``false`` as 1/0 for seq and the view's numbers."""
     from app.server import create_app
@@ -138,6 +156,12 @@ def test_live_requests_refuse_booleans_for_numbers(tmp_path):
         locs = {tuple(item["loc"]): item["type"] for item in response.json()["detail"]}
         assert locs == {("body", "seq"): "int_type", ("body", "view", "t_s"): "float_type", ("body", "view", "exaggeration"): "float_type"}
         assert live.post(f"/live/sessions/{session}/frame", json={"seq": 1, "view": {"t_s": 0}}).status_code == 200
+        missing = live.post("/live/sessions/nosuch/frame", json={"seq": 1, "view": {}})
+        assert_error(missing, ["path", "session_id"], "not_found", status=404)
+        paths = live.get("/openapi.json").json()["paths"]  # found by fuzzing: the 404 was not in the schema
+        for route in ("frame", "update", "refine"):
+            assert {"404", "415", "422"} <= set(paths[f"/live/sessions/{{session_id}}/{route}"]["post"]["responses"])
+        assert "404" in paths["/live/sessions/{session_id}"]["get"]["responses"]
 
 
 @pytest.mark.parametrize("endpoint", SCENARIO_ENDPOINTS)
