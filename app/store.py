@@ -5,15 +5,20 @@ of the scenario's canonical JSON (:meth:`Scenario.content_id`): an identical sce
 the same id and the same file. Writes are atomic (a temporary file in the same directory,
 fsync, then rename), so a reader never sees half a file. Ids are checked against
 ``^[0-9a-f]{64}$`` before any path is formed, so no id can leave the directory.
+
+Temporary files of writers that were killed (``.tmp-*``, :mod:`app.atomic`) are never
+listed, and the first time a process opens a store directory it removes those whose
+writer no longer runs (:meth:`ScenarioStore.sweep_temporaries`).
 """
 
 from __future__ import annotations
 
 import os
 import re
+from functools import lru_cache
 from pathlib import Path
 
-from app.atomic import write_atomic
+from app.atomic import sweep_temporaries, write_atomic
 from idsice_core.errors import IdsiceError
 from idsice_core.scenario import Scenario, load_scenario
 
@@ -39,10 +44,20 @@ def check_id(scenario_id: str) -> str:
 
 
 class ScenarioStore:
-    """Content-addressed scenario files in ``directory`` (created on first write)."""
+    """Content-addressed scenario files in ``directory`` (created on first write).
 
-    def __init__(self, directory: str | os.PathLike) -> None:
+    The first store of a directory in this process sweeps it of stale temporary files
+    (``sweep=False`` skips that).
+    """
+
+    def __init__(self, directory: str | os.PathLike, *, sweep: bool = True) -> None:
         self.directory = Path(directory)
+        if sweep:
+            _sweep_once(self.directory.absolute())
+
+    def sweep_temporaries(self) -> list[Path]:
+        """Remove the temporary files of writers that no longer run; returns those removed."""
+        return sweep_temporaries(self.directory)
 
     def path_of(self, scenario_id: str) -> Path:
         """File of a (validated) id."""
@@ -77,3 +92,10 @@ class ScenarioStore:
         if not self.directory.is_dir():
             return []
         return sorted(p.stem for p in self.directory.glob("*.json") if ID_PATTERN.fullmatch(p.stem))
+
+
+@lru_cache(maxsize=64)
+def _sweep_once(directory: Path) -> None:
+    # Once per directory and process (the API opens a store per request): stale temporaries
+    # only come from writers that died, typically a server that was killed before this start.
+    sweep_temporaries(directory)

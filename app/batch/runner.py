@@ -10,7 +10,9 @@ Layout of a job directory::
 Each file is written atomically (:func:`~app.batch.results.write_atomic`). A chunk file is
 the record that its cases are done: running the same study again in the same directory
 (:meth:`StudyJob.run`) skips every chunk whose file exists, so an interrupted run resumes
-without redoing finished cases. A directory holding another study is refused.
+without redoing finished cases. A directory holding another study is refused. A run first
+removes the temporary files that killed writers left in the directory
+(:func:`app.atomic.sweep_temporaries`); they are never read as chunks.
 
 States: ``queued``, ``running``, ``done``, ``cancelled``, ``failed`` (the runner itself
 failed, e.g. the cluster vanished; failed *cases* do not fail the job) and ``interrupted``
@@ -28,6 +30,8 @@ from pathlib import Path
 from typing import Callable
 
 from idsice_core.study import STUDY_LIMITS, Study, generate_cases, load_study
+
+from app.atomic import sweep_temporaries
 
 from .results import write_json_atomic, write_results
 
@@ -182,6 +186,7 @@ class StudyJob:
         included) leaves a resumable directory. Failed cases are rows, not errors.
         """
         start = time.perf_counter()
+        sweep_temporaries(self.directory, recursive=True)
         finished = self.finished_chunks()
         done, failed = self.counts()
         todo = [k for k in range(self.n_chunks) if k not in finished]
