@@ -43,13 +43,14 @@ from app.batch import StudyJob, make_backend
 from app.batch.results import csv_text
 
 from .errors import field_error
-from .models import ErrorOut
+from .models import NOT_JSON, error_responses
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
 JOB_ID_PATTERN = re.compile(r"^[0-9a-f]{32}$")
 JobId = Annotated[str, PathParam(pattern=JOB_ID_PATTERN.pattern, description="job id (32 hexadecimal characters)")]
-_ERRORS = {422: {"model": ErrorOut, "description": "invalid study or limit exceeded; loc names the field"}}
+_ERRORS = error_responses({422: "invalid study or limit exceeded; loc names the field", **NOT_JSON})
+_NO_JOB = error_responses({404: "no study job with that id"})
 _ACTIVE = ("queued", "running")
 
 
@@ -236,7 +237,7 @@ def catalogue() -> dict:
     }
 
 
-@router.get("/{job_id}", responses={404: {"description": "no such job"}})
+@router.get("/{job_id}", responses=_NO_JOB)
 def study_status(job_id: JobId, jobs: JobsDep) -> dict:
     """State (queued, running, done, cancelled, failed, interrupted) and progress of a job."""
     return _describe(job_id, _job_or_404(jobs, job_id))
@@ -246,7 +247,7 @@ def study_status(job_id: JobId, jobs: JobsDep) -> dict:
 JSON_ROWS_DEFAULT = 100_000
 
 
-@router.get("/{job_id}/results", responses={404: {"description": "no such job"}, 200: {"content": {"text/csv": {}}}})
+@router.get("/{job_id}/results", responses={**_NO_JOB, 200: {"content": {"text/csv": {}}}})
 def study_results(
     job_id: JobId,
     jobs: JobsDep,
@@ -277,7 +278,7 @@ def study_results(
             "next_offset": offset + len(rows) if more else None}
 
 
-@router.delete("/{job_id}", responses={404: {"description": "no such job"}})
+@router.delete("/{job_id}", responses={**_NO_JOB, 204: {"description": "purged: the job and its files are deleted"}})
 def cancel_study(
     job_id: JobId, jobs: JobsDep,
     purge: Annotated[bool, Query(description="also delete the job's files")] = False,
@@ -291,7 +292,7 @@ def cancel_study(
     return _describe(job_id, job)
 
 
-@router.post("/{job_id}/resume", status_code=status.HTTP_202_ACCEPTED, responses={404: {"description": "no such job"}})
+@router.post("/{job_id}/resume", status_code=status.HTTP_202_ACCEPTED, responses=_NO_JOB)
 def resume_study(job_id: JobId, jobs: JobsDep) -> dict:
     """Queue an interrupted, cancelled or failed job again; finished cases are not redone."""
     job = _job_or_404(jobs, job_id)

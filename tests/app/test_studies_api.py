@@ -140,6 +140,23 @@ def test_unknown_and_malformed_ids_and_queries(client):
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "fmt"
 
 
+def test_openapi_documents_every_answer_of_the_job_routes(client):
+    """Found by fuzzing: DELETE with purge answers 204, which the schema did not list, and the
+    404s had no body schema; a study sent as another media type is a 415 at its Content-Type."""
+    paths = client.get("/openapi.json").json()["paths"]
+    error_body = {"$ref": "#/components/schemas/ErrorOut"}
+    assert "204" in paths["/api/v1/studies/{job_id}"]["delete"]["responses"]
+    for path, method in [("/api/v1/studies/{job_id}", "get"), ("/api/v1/studies/{job_id}", "delete"),
+                         ("/api/v1/studies/{job_id}/results", "get"), ("/api/v1/studies/{job_id}/resume", "post")]:
+        assert paths[path][method]["responses"]["404"]["content"]["application/json"]["schema"] == error_body
+    assert paths["/api/v1/studies"]["post"]["responses"]["415"]["content"]["application/json"]["schema"] == error_body
+    r = client.post("/api/v1/studies", content=json.dumps(STUDY), headers={"content-type": "text/plain"})
+    assert r.status_code == 415 and r.json()["detail"][0]["loc"] == ["header", "content-type"]
+    job_id = client.post("/api/v1/studies", json=STUDY).json()["id"]
+    assert client.delete(f"/api/v1/studies/{job_id}", params={"purge": "true"}).status_code == 204
+    assert client.get(f"/api/v1/studies/{job_id}").status_code == 404
+
+
 def test_catalogue_lists_outputs_and_limits(client):
     body = client.get("/api/v1/studies/catalogue").json()
     assert body["outputs"]["deorbit.reentry_s"]["unit"] == "s"
