@@ -52,6 +52,8 @@ JobId = Annotated[str, PathParam(pattern=JOB_ID_PATTERN.pattern, description="jo
 _ERRORS = error_responses({422: "invalid study or limit exceeded; loc names the field", **NOT_JSON})
 _NO_JOB = error_responses({404: "no study job with that id"})
 _ACTIVE = ("queued", "running")
+#: Longest wait of a purge for the running case of its job to stop, s.
+PURGE_WAIT_S = 10.0
 
 
 def studies_directory(settings) -> Path:
@@ -68,6 +70,9 @@ class StudyJobs:
         self.dask = dask
         self._lock = threading.Lock()
         self._cancel: dict[str, threading.Event] = {}
+        self._running: str | None = None  # the job whose run is writing its files
+        self._purged: set[str] = set()  # queued or running jobs whose files are to be deleted
+        self._run_ended = threading.Condition(self._lock)
         self._runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="idsice-study")
         sweep_temporaries(self.directory, recursive=True)  # left by writers that were killed
         self._mark_orphans()
@@ -114,6 +119,12 @@ class StudyJobs:
         self._runner.submit(self._run, job_id, event)
 
     def _run(self, job_id: str, cancel: threading.Event) -> None:
+        with self._lock:
+            if job_id in self._purged:  # purged while queued: write nothing
+                self._purged.discard(job_id)
+                self._cancel.pop(job_id, None)
+                return
+            self._running = job_id
         try:
             job = self.job(job_id)
             if cancel.is_set():
@@ -129,6 +140,13 @@ class StudyJobs:
         finally:
             with self._lock:
                 self._cancel.pop(job_id, None)
+                purged = job_id in self._purged
+                self._purged.discard(job_id)
+            if purged:  # purged while it ran: delete what it wrote after the purge
+                shutil.rmtree(self.path_of(job_id), ignore_errors=True)
+            with self._lock:
+                self._running = None
+                self._run_ended.notify_all()
 
     def cancel(self, job_id: str) -> None:
         with self._lock:
@@ -153,7 +171,15 @@ class StudyJobs:
         self._runner.shutdown(wait=wait, cancel_futures=True)
 
     def purge(self, job_id: str) -> None:
+        """Cancel the job and delete its files. A run in progress is waited for (up to
+        PURGE_WAIT_S) and, if still going then, deletes its files itself when it stops, so
+        nothing it writes re-creates the job's directory."""
+        with self._lock:
+            if job_id in self._cancel:
+                self._purged.add(job_id)
         self.cancel(job_id)
+        with self._lock:
+            self._run_ended.wait_for(lambda: self._running != job_id, timeout=PURGE_WAIT_S)
         shutil.rmtree(self.path_of(job_id), ignore_errors=True)
 
 

@@ -195,6 +195,23 @@ def test_delete_cancels_and_resume_finishes_without_redoing_cases(client, settin
     assert client.get(url).status_code == 404
 
 
+def test_purge_of_a_running_or_queued_job_leaves_no_files(client, settings):
+    """Found by fuzzing: a purge while the job ran deleted its directory, and the runner's next
+    writes (status, chunks) made it again, without a manifest: files no listing shows."""
+    directory = studies_directory(settings)
+    running = client.post("/api/v1/studies", json=LONG).json()
+    wait_for(lambda: client.get(running["urls"]["status"]).json(), lambda s: s["n_done"] > 0 or finished(s))
+    queued = client.post("/api/v1/studies", json=STUDY).json()  # behind the running one
+    assert client.get(queued["urls"]["status"]).json()["state"] == "queued"
+    for job in (queued, running):
+        assert client.delete(job["urls"]["status"], params={"purge": "true"}).status_code == 204
+        assert not (directory / job["id"]).exists()
+    last = client.post("/api/v1/studies", json=STUDY).json()  # jobs run one after another:
+    assert wait_for(lambda: client.get(last["urls"]["status"]).json(), finished)["state"] == "done"
+    assert sorted(p.name for p in directory.iterdir()) == [last["id"]]  # nothing came back
+    assert [s["id"] for s in client.get("/api/v1/studies").json()] == [last["id"]]
+
+
 def test_a_job_found_running_after_a_restart_is_interrupted_and_resumable(settings):
     directory = studies_directory(settings)
     job_id = "ab" * 16
