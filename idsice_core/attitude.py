@@ -238,8 +238,9 @@ def linear_response(
 
     Infinite horizon: X(t_k) = expm((D - E G) step)^k X0, one expm and ~log2(N) products
     (about 2 ms for 3000 s, the ARE solve included; usable by live sliders).
-    Finite horizon (Eq. 33, K(duration) = 0): the time-varying loop is integrated (DOP853)
-    with the gain interpolated from the Riccati solution (tens of ms).
+    Finite horizon (Eq. 33, K(duration) = 0): the time-varying loop is integrated (LSODA,
+    stiff-capable: strong weights give fast closed-loop modes) with the gain interpolated
+    from the Riccati solution (tens of ms).
     """
     duration, step, steps = _check_timing(duration_s, step_s)
     _check_horizon(horizon)
@@ -264,7 +265,7 @@ def linear_response(
             g = gains[i] + (k - i) * (gains[min(i + 1, steps)] - gains[i])
             return model.D @ state - model.E @ (g @ state)
 
-        sol = solve_ivp(rhs, (0.0, t[-1]), x0, t_eval=t, method="DOP853", rtol=1e-9, atol=1e-14 * max(float(np.abs(x0).max()), 1e-300))
+        sol = solve_ivp(rhs, (0.0, t[-1]), x0, t_eval=t, method="LSODA", rtol=1e-9, atol=1e-14 * max(float(np.abs(x0).max()), 1e-300))
         if not sol.success:
             raise ControlDesignError(f"finite-horizon linear response failed: {sol.message}", parameter="horizon")
         x = sol.y.T

@@ -126,8 +126,11 @@ class FiniteHorizonGain:
 def lqr_finite(D, E, Q, R, horizon_s: float, t_s=None, *, rtol: float = 1e-9) -> FiniteHorizonGain:
     """Integrate Eq. (33) backward from K(t_f) = 0 (t_f = horizon_s) and sample it at t_s.
 
-    t_s defaults to 1 s steps over [0, t_f]. Uses an adaptive Runge-Kutta method (DOP853) on
-    the symmetric matrix; the absolute tolerance is scaled by the algebraic solution.
+    t_s defaults to 1 s steps over [0, t_f]. Integrated with LSODA, which switches to BDF
+    where the equation is stiff: strong weights (large Q/R) give fast closed-loop modes, and
+    an explicit method's steps shrink with them (DOP853 needed hours for q/r ~ 1e2 at 3000 s;
+    LSODA takes tens of ms for any weights). The absolute tolerance is scaled by the algebraic
+    solution.
     """
     D = check_finite("D", D, error=ControlDesignError)
     E = check_finite("E", E, error=ControlDesignError)
@@ -148,10 +151,11 @@ def lqr_finite(D, E, Q, R, horizon_s: float, t_s=None, *, rtol: float = 1e-9) ->
         scale = float(np.abs(lqr_infinite(D, E, q, r).K).max())
     except ControlDesignError:
         scale = float(np.abs(q).max()) * tf
-    sol = solve_ivp(rhs, (tf, float(t.min())), np.zeros(n * n), method="DOP853", rtol=rtol, atol=1e-12 * max(scale, 1e-300), dense_output=True)
+    sol = solve_ivp(rhs, (tf, float(t.min())), np.zeros(n * n), method="LSODA", rtol=rtol, atol=1e-12 * max(scale, 1e-300), dense_output=True)
     if not sol.success:
         raise ControlDesignError(f"the Riccati differential equation (Eq. 33) failed to integrate: {sol.message}", parameter="horizon_s")
     ks = sol.sol(t).T.reshape(-1, n, n)
+    ks[t >= tf] = 0.0  # the terminal condition exactly (LSODA's interpolant is off by ~1e-20 relative there)
     ks = 0.5 * (ks + np.swapaxes(ks, 1, 2))
     gs = np.einsum("ij,tjk->tik", np.linalg.solve(r, E.T), ks)  # Eq. (32)
     return FiniteHorizonGain(t, ks, gs)

@@ -182,6 +182,21 @@ def test_linear_response_closed_form_matches_integration():
     assert np.allclose(fast.torque_Nm, -(g @ sol.y).T, rtol=0, atol=1e-9 * np.abs(fast.torque_Nm).max())
 
 
+
+def test_finite_horizon_response_with_fast_closed_loop_modes():
+    # Regression (found by tests/core/test_properties.py): strong weights (closed-loop modes of
+    # ~1.5e3 rad/s) made the explicit integration of the finite-horizon loop take hours. Over a
+    # 3000 s horizon the finite-horizon gain is the ARE gain but for the last instants, so the
+    # response is the infinite-horizon closed form.
+    case = at.table1_case()
+    weights = LqrWeights(q_angle=1e8, q_rate=1e8, r=1e6)
+    args = (case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s)
+    finite = at.linear_response(*args, duration_s=3000.0, weights=weights, horizon="finite")
+    closed = at.linear_response(*args, duration_s=3000.0, weights=weights, horizon="infinite")
+    assert np.abs(finite.euler_rad - closed.euler_rad).max() <= 1e-7 * math.radians(1.0)
+    assert np.abs(finite.torque_Nm - closed.torque_Nm).max() <= 1e-9 * closed.peak_torque_Nm
+    assert finite.settle_s == closed.settle_s
+
 def test_reproduction_rows_keys():
     rows = at.reproduction_rows()
     keys = [r.key for r in rows]

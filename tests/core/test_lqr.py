@@ -163,3 +163,20 @@ def test_bad_shapes_and_horizon():
         lqr.lqr_infinite(model.D, model.E, np.eye(3), np.eye(3))
     with pytest.raises(ControlDesignError, match="horizon_s must be in"):
         lqr.lqr_finite(model.D, model.E, lqr.LqrWeights().Q, lqr.LqrWeights().R, 0.0)
+
+
+def test_finite_horizon_with_fast_closed_loop_modes():
+    # Regression (found by tests/core/test_properties.py): strong weights give closed-loop
+    # modes of ~1.5e3 rad/s, and an explicit integrator needed hours for a 3000 s horizon.
+    model = dy.linear_model(J_TABLE1, W0_500KM)
+    weights = lqr.LqrWeights(q_angle=1e8, q_rate=1e8, r=1e6)
+    gain = lqr.lqr_infinite(model.D, model.E, weights.Q, weights.R)
+    assert np.abs(gain.closed_loop_eigenvalues).max() > 1e3
+    tf = 3000.0
+    times = np.array([0.0, 1500.0, tf - 0.005, tf - 0.001, tf])
+    finite = lqr.lqr_finite(model.D, model.E, weights.Q, weights.R, tf, times)
+    scale = np.abs(gain.K).max()
+    assert np.abs(finite.K[0] - gain.K).max() <= 1e-9 * scale and np.abs(finite.K[1] - gain.K).max() <= 1e-9 * scale
+    for t, k in zip(times[2:4], finite.K[2:4]):  # near t_f, where K still moves
+        assert np.abs(k - _finite_horizon_closed_form(model, weights, gain.K, tf - t)).max() <= 1e-6 * scale
+    assert np.abs(finite.K[-1]).max() == 0.0
