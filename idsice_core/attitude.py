@@ -316,6 +316,8 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     atan2, asin, cos, sin = math.atan2, math.asin, math.cos, math.sin
     for k in range(steps + 1):
         qw, qx, qy, qz, wx, wy, wz = state
+        if not math.isfinite(qw + qx + qy + qz + wx + wy + wz):  # else NaN would pass for pitch = 90 deg below
+            raise NumericalError(f"the attitude state became non-finite at t = {k * period:g} s", parameter="attitude")
         # L_bO entries (dynamics.dcm_from_quaternion) needed for the Euler angles, the flow and w_orb
         l00 = qw * qw + qx * qx - qy * qy - qz * qz
         l10 = 2 * (qx * qy - qw * qz)

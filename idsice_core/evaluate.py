@@ -231,7 +231,8 @@ def evaluate_attitude(scenario: Scenario) -> dict:
     with _numerics("attitude"):
         case = attitude_case(scenario)
         with _at("attitude", {"weights": "lqr", "horizon": "lqr.horizon", "failed": "failed_elements",
-                              "inertia_kgm2": "spacecraft.inertia_override_kgm2"}):
+                              "inertia_kgm2": "spacecraft.inertia_override_kgm2", "initial_euler_rad": "initial_euler_deg",
+                              "initial_rates_rad_s": "initial_rates_deg_s"}):
             result = simulate_attitude(case)
         s = result.series
         points = scenario.attitude.series_points

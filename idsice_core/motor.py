@@ -19,6 +19,10 @@ import numpy as np
 
 from .errors import ConfigurationError, check_finite, check_positive, check_range
 
+#: Slowest rated speed accepted, rpm (one turn in about 17 h). Far below it the rated speed in
+#: rad/s, and with it the energy per radian P_rated / omega_rated, leaves the float range.
+MIN_RATED_SPEED_RPM = 1e-3
+
 
 @dataclass(frozen=True)
 class Motor:
@@ -36,7 +40,7 @@ class Motor:
 
     def __post_init__(self) -> None:
         check_positive("rated_power_W", self.rated_power_W, unit="W", error=ConfigurationError)
-        check_range("rated_speed_rpm", self.rated_speed_rpm, 0.0, 1e5, low_inclusive=False, unit="rpm", error=ConfigurationError)
+        check_range("rated_speed_rpm", self.rated_speed_rpm, MIN_RATED_SPEED_RPM, 1e5, unit="rpm", error=ConfigurationError)
         check_positive("rated_torque_mNm", self.rated_torque_mNm, unit="mN m", error=ConfigurationError)
         check_range("step_deg", self.step_deg, 0.0, 90.0, high_inclusive=False, unit="deg", error=ConfigurationError)
 
@@ -70,7 +74,11 @@ class Motor:
         deltas = np.asarray(deltas, float)
         if step == 0.0:
             return deltas
-        return np.round(deltas / step) * step
+        with np.errstate(over="ignore"):
+            counts = np.round(deltas / step)
+        # a step far below the angles' float resolution (e.g. a subnormal step_deg) overflows the
+        # count; it cannot move a float angle, which is kept
+        return np.where(np.isfinite(counts), counts * step, deltas)
 
 
 @dataclass(frozen=True)

@@ -262,3 +262,19 @@ def test_deorbit_errors_name_the_scenario_field():
     with pytest.raises(IdsiceError) as info:
         ev.deorbit_case(broken)  # model_copy skips validation; the core refuses the end altitude
     assert info.value.parameter in ("deorbit.end_alt_km", "orbit.perigee_alt_km")
+
+
+def test_attitude_errors_of_the_initial_state_name_its_field():
+    # Regression (found by tests/core/test_properties.py): the initial pitch's error named the
+    # section "attitude" instead of the field.
+    with pytest.raises(IdsiceError, match=r"pitch must be in \(-89, 89\) deg") as info:
+        ev.evaluate_attitude(load_scenario({"attitude": {"initial_euler_deg": [0.0, 120.0, 0.0]}}))
+    assert info.value.parameter == "attitude.initial_euler_deg"
+
+
+def test_attitude_with_a_subnormal_motor_step_is_finite():
+    # Regression (found by tests/core/test_properties.py): step_deg = 2e-313 made the quantised
+    # angles NaN, which the closed loop reported as "reached pitch = 90 deg".
+    fine = ev.evaluate_attitude(load_scenario({"motor": {"step_deg": 2.2250738585e-313}, "attitude": {"series_points": 20}}))
+    continuous = ev.evaluate_attitude(load_scenario({"attitude": {"series_points": 20}}))
+    assert fine["settle_s"] == continuous["settle_s"] and fine["energy_J"] == pytest.approx(continuous["energy_J"], rel=1e-9)

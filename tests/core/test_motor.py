@@ -82,3 +82,23 @@ def test_bad_history():
         motor_energy(np.zeros(8))
     with pytest.raises(ConfigurationError, match="deltas_rad must be finite"):
         motor_energy(np.array([[0.0, np.nan]]))
+
+
+def test_a_step_below_the_angles_resolution_leaves_them_unchanged():
+    # Regression (found by tests/core/test_properties.py): a subnormal step_deg overflowed
+    # delta / step to inf, and the quantised angles became NaN in the closed loop.
+    deltas = np.array([1.0, -2.5, math.pi, 0.0])
+    for step_deg in (5e-324, 2.2250738585e-313):
+        assert np.array_equal(Motor(step_deg=step_deg).quantise(deltas), deltas)
+    for step_deg in (1e-300, 1e-9):  # no overflow: rounded to the step, which is below the resolution
+        assert np.allclose(Motor(step_deg=step_deg).quantise(deltas), deltas, rtol=1e-15, atol=math.radians(step_deg))
+
+
+def test_slowest_rated_speed_keeps_the_energy_finite():
+    # Regression: rated_speed_rpm = 5e-324 was accepted and its rad/s value underflowed to 0,
+    # so energy_per_rad_J divided by zero.
+    slow = Motor(rated_speed_rpm=1e-3)
+    assert slow.energy_per_rad_J == pytest.approx(0.36 / (1e-3 * 2 * math.pi / 60), rel=1e-12)
+    with pytest.raises(ConfigurationError, match=r"rated_speed_rpm must be in \[0.001, 100000\] rpm") as info:
+        Motor(rated_speed_rpm=5e-324)
+    assert info.value.parameter == "rated_speed_rpm"
