@@ -11,7 +11,9 @@
 
 Jobs run in one background thread per application (so jobs queue rather than compete),
 independent of the request that started them: a client that disconnects does not stop its
-job. Each job lives in its own directory (:class:`app.batch.runner.StudyJob`) under
+job. Consecutive jobs share one backend (worker processes start once, not per job); it is
+released after POOL_IDLE_S without a job, and its workers run at STUDY_NICE, below the
+interactive requests. Each job lives in its own directory (:class:`app.batch.runner.StudyJob`) under
 ``settings.studies_dir`` (default ``studies`` beside the scenario store), written
 atomically, so results survive the server; a job found ``running`` at start-up is shown as
 ``interrupted`` and can be resumed, and the temporary files of killed writers are removed.
@@ -28,6 +30,7 @@ import os
 import re
 import shutil
 import threading
+import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -61,8 +64,17 @@ def studies_directory(settings) -> Path:
     return Path(settings.studies_dir) if settings.studies_dir else Path(settings.store_dir).parent / "studies"
 
 
+#: Nice levels below the server for the study worker processes: batch work yields the CPU to
+#: the dashboard's requests (app.live's refine worker runs at +10) on a busy machine.
+STUDY_NICE = 15
+#: The study backend is kept this long after its last job, s: each worker process costs
+#: ~2 CPU-s to start (imports, NRLMSIS, numba cache), more than a small study's cases.
+POOL_IDLE_S = 60.0
+
+
 class StudyJobs:
-    """The study jobs of one application: a directory of job folders and one runner thread."""
+    """The study jobs of one application: a directory of job folders, one runner thread, and
+    the backend its jobs share (created at the first job, owned by the runner thread)."""
 
     def __init__(self, directory: Path, *, workers: int | None = None, dask: str | None = None) -> None:
         self.directory = Path(directory)
@@ -74,6 +86,9 @@ class StudyJobs:
         self._purged: set[str] = set()  # queued or running jobs whose files are to be deleted
         self._run_ended = threading.Condition(self._lock)
         self._runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="idsice-study")
+        self._backend = None
+        self._last_job_end = 0.0
+        self._idle_timer: threading.Timer | None = None
         sweep_temporaries(self.directory, recursive=True)  # left by writers that were killed
         self._mark_orphans()
 
@@ -131,10 +146,11 @@ class StudyJobs:
                 job.mark("cancelled")
                 return
             try:
-                with make_backend(workers=self.workers, dask=self.dask) as backend:
-                    job.run(backend, cancel=cancel)
+                if self._backend is None:
+                    self._backend = make_backend(workers=self.workers, dask=self.dask, nice=STUDY_NICE)
+                job.run(self._backend, cancel=cancel)
             except Exception:  # noqa: BLE001 - the runner has recorded state "failed" and the reason
-                pass
+                self._release_backend()  # a broken pool or a lost cluster is not reused
         except KeyError:
             pass  # purged before it ran
         finally:
@@ -147,6 +163,34 @@ class StudyJobs:
             with self._lock:
                 self._running = None
                 self._run_ended.notify_all()
+            self._last_job_end = time.monotonic()
+            self._release_when_idle()
+
+    # --- the shared backend ---------------------------------------------------------------
+    def _release_backend(self) -> None:
+        backend, self._backend = self._backend, None
+        if backend is not None:
+            backend.close()
+
+    def _release_when_idle(self) -> None:
+        """In POOL_IDLE_S, release the backend unless another job has run meanwhile."""
+        def check():  # in the runner thread, so never while a job uses the backend
+            if time.monotonic() - self._last_job_end >= POOL_IDLE_S:
+                self._release_backend()
+
+        def submit_check():
+            try:
+                self._runner.submit(check)
+            except RuntimeError:  # the runner was shut down: close() releases the backend
+                pass
+
+        timer = threading.Timer(POOL_IDLE_S, submit_check)
+        timer.daemon = True
+        with self._lock:
+            previous, self._idle_timer = self._idle_timer, timer
+        if previous is not None:
+            previous.cancel()
+        timer.start()
 
     def cancel(self, job_id: str) -> None:
         with self._lock:
@@ -163,12 +207,22 @@ class StudyJobs:
             self._queue(job_id)
 
     def close(self, *, wait: bool = True) -> None:
-        """Cancel every queued or running job of this application and stop its runner thread."""
+        """Cancel every queued or running job of this application, stop its runner thread and
+        its backend's workers (``wait=False``: in the background, once the running job stops)."""
         with self._lock:
             events = list(self._cancel.values())
+            timer, self._idle_timer = self._idle_timer, None
+        if timer is not None:
+            timer.cancel()
         for event in events:
             event.set()
-        self._runner.shutdown(wait=wait, cancel_futures=True)
+        if wait:
+            self._runner.shutdown(wait=True, cancel_futures=True)
+            self._release_backend()
+        else:
+            self._runner.shutdown(wait=False, cancel_futures=True)
+            threading.Thread(target=lambda: (self._runner.shutdown(wait=True), self._release_backend()),
+                             name="idsice-study-close", daemon=True).start()
 
     def purge(self, job_id: str) -> None:
         """Cancel the job and delete its files. A run in progress is waited for (up to

@@ -18,6 +18,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Iterator, Sequence
 
@@ -25,6 +26,9 @@ from idsice_core.batch import run_chunk
 from idsice_core.study import Study
 
 Chunk = Sequence[tuple[int, dict]]
+
+#: How often a pool worker checks that the process that started it is still there, s.
+PARENT_CHECK_S = 1.0
 
 
 class BackendError(RuntimeError):
@@ -85,17 +89,41 @@ def _windowed(submit, chunks, window: int, cancel: threading.Event | None, wait_
             cancel_future(future)
 
 
+def _init_worker(nice: int, parent_pid: int) -> None:
+    """Pool-worker initializer: run ``nice`` levels below the parent (where the OS allows), and
+    exit once the parent is gone: an idle worker of a killed server would otherwise wait for
+    work forever."""
+    if nice:
+        try:
+            os.nice(nice)
+        except (AttributeError, OSError):
+            pass
+
+    def watch_parent() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch_parent, name="idsice-parent-watch", daemon=True).start()
+
+
 class ProcessPoolBackend:
-    """Chunks in ``workers`` processes of a ``ProcessPoolExecutor`` (spawn start method)."""
+    """Chunks in ``workers`` processes of a ``ProcessPoolExecutor`` (spawn start method).
+
+    nice: the workers run this many nice levels below the caller (0: same priority). The
+    server's study jobs use it so that batch work yields the CPU to interactive requests.
+    The workers exit by themselves if the caller dies (e.g. a server killed with SIGKILL).
+    """
 
     name = "processes"
 
-    def __init__(self, workers: int = 2) -> None:
+    def __init__(self, workers: int = 2, *, nice: int = 0) -> None:
         if workers < 1:
             raise BackendError(f"workers must be at least 1, got {workers}")
         self.workers = workers
         _one_blas_thread_in_children()
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_init_worker, initargs=(nice, os.getpid()))
 
     def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
         yield from _windowed(
@@ -193,11 +221,12 @@ class DaskBackend:
         self.close()
 
 
-def make_backend(*, workers: int | None = None, dask: str | None = None):
+def make_backend(*, workers: int | None = None, dask: str | None = None, nice: int = 0):
     """The backend a user asked for: ``dask`` = ``tcp://HOST:PORT`` or ``"local"``; else
-    ``workers`` > 1 gives a process pool and 1 (or None) runs in this process."""
+    ``workers`` > 1 gives a process pool (its workers ``nice`` levels lower) and 1 (or None)
+    runs in this process."""
     if dask:
         return DaskBackend(None if dask == "local" else dask, workers=workers or 2)
     if workers is not None and workers > 1:
-        return ProcessPoolBackend(workers)
+        return ProcessPoolBackend(workers, nice=nice)
     return InProcessBackend()
