@@ -65,6 +65,8 @@ FIG8_ALTITUDES_KM = np.linspace(150.0, 1000.0, 35)
 FIG14_SCALES = np.linspace(0.25, 2.0, 8)
 
 REFINE_PARTS = ("attitude", "deorbit", "track", "lifetime", "authority")
+#: Nice levels below the server for the refine worker process.
+REFINE_NICE = 10
 #: Earth-view trajectory: propagator samples kept, and two-body points drawn per interval.
 TRACK_SAMPLES = 240
 TRACK_SUBSTEPS = 10
@@ -242,11 +244,14 @@ class RefineWorker:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
+        from app.batch.backends import init_worker
+
         with self._lock:
             if self._pool is None:
                 # Lower priority: on a busy machine the slider's fast path gets the CPU first.
+                # The worker exits with the server, however the server ends (see init_worker).
                 self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_lower_priority)
+                                                 initializer=init_worker, initargs=(REFINE_NICE, os.getpid()))
             return self._pool
 
     def start(self) -> None:
@@ -265,12 +270,6 @@ class RefineWorker:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
 
-
-def _lower_priority() -> None:
-    try:
-        os.nice(10)
-    except (AttributeError, OSError):  # not on every platform
-        pass
 
 
 def compute_part(part: str, scenario_json: dict) -> tuple[str, object, str | None]:

@@ -89,10 +89,11 @@ def _windowed(submit, chunks, window: int, cancel: threading.Event | None, wait_
             cancel_future(future)
 
 
-def _init_worker(nice: int, parent_pid: int) -> None:
+def init_worker(nice: int, parent_pid: int) -> None:
     """Pool-worker initializer: run ``nice`` levels below the parent (where the OS allows), and
-    exit once the parent is gone: an idle worker of a killed server would otherwise wait for
-    work forever."""
+    exit once the parent ``parent_pid`` is gone: an idle worker of a killed server (or of one
+    that uvicorn ends by re-raising SIGTERM, which skips the exit handlers) would otherwise wait
+    for work forever. Also used by :class:`app.live.RefineWorker`."""
     if nice:
         try:
             os.nice(nice)
@@ -123,7 +124,7 @@ class ProcessPoolBackend:
         self.workers = workers
         _one_blas_thread_in_children()
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_init_worker, initargs=(nice, os.getpid()))
+                                         initializer=init_worker, initargs=(nice, os.getpid()))
 
     def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
         yield from _windowed(
