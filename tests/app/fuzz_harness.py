@@ -63,6 +63,7 @@ from schemathesis.specs.openapi.checks import (
 
 from app.server import create_app
 from app.settings import Settings
+from idsice_core.scenario import baseline_scenario
 
 #: schemathesis checks run on every answer (positive_data_acceptance is left out: a scenario
 #: the schema accepts may still be refused by the physics, e.g. Jz > Jx + Jy, with a 422).
@@ -134,12 +135,17 @@ STUDY_AXIS_PATHS = ("frame.wall_modulus_Pa", "spacecraft.sail_mass_kg", "environ
 STUDY_OUTPUTS = ("sizing.total_mass_kg", "sizing.sail_area_m2", "sizing.frame.ok")
 
 
+_BASELINE = baseline_scenario().to_json_dict()
+
+
 def _plausible_axis(axis, path: str):
     if not isinstance(axis, dict):
         return axis
     given = [key for key in ("values", "range", "distribution") if axis.get(key) is not None]
     kept = {key: value for key, value in axis.items() if key not in ("values", "range", "distribution")}
-    kept.update({given[0]: axis[given[0]]} if given else {"values": [1.0]})  # a study axis gives exactly one of them
+    section, name = path.split(".")
+    # a study axis gives exactly one of them; none given: the baseline's value
+    kept.update({given[0]: axis[given[0]]} if given else {"values": [_BASELINE[section][name]]})
     return {**kept, "path": path}
 
 
