@@ -55,6 +55,14 @@ TABLE1_INITIAL_EULER_RAD = np.radians([1.0, 1.0, 1.0])
 TABLE1_INITIAL_RATES_RAD_S = np.radians([0.001, 0.001, 0.001])
 #: Settling band, a fraction of the largest initial |Euler angle|.
 SETTLING_FRACTION = 0.01
+#: Largest turn of the body in one rigid-body (midpoint) step, rad: a control period in which
+#: it turns further is split into equal substeps (the torque held). The explicit midpoint rule
+#: is accurate for small turns per step and diverges for turns of order 1 rad (a 155 s control
+#: period on Table 1 gave NaN).
+MAX_TURN_PER_STEP_RAD = 0.02
+#: Rigid-body steps allowed in one run (a work budget, ~1 s): a loop that has lost the
+#: attitude and tumbles ever faster stops with a NumericalError when it is used up.
+MAX_SUBSTEPS_PER_RUN = 200_000
 
 
 def _check_horizon(horizon) -> None:
@@ -288,8 +296,10 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
 
     The run covers duration_s rounded down to whole control periods. About 0.09 s for the
     Table 1 case (3000 periods, one loads evaluation per period in steady tracking); see
-    bench/bench_attitude.py. Raises NumericalError if the attitude reaches pitch = +-90 deg,
-    where the Euler-angle feedback of Eq. (31) is singular.
+    bench/bench_attitude.py. A period in which the body turns by more than
+    MAX_TURN_PER_STEP_RAD is integrated in substeps. Raises NumericalError if the attitude
+    reaches pitch = +-90 deg, where the Euler-angle feedback of Eq. (31) is singular, or tumbles
+    until MAX_SUBSTEPS_PER_RUN is used up (the loop has lost the attitude).
     """
     duration, period, steps = _check_timing(case.duration_s, case.control_period_s)
     w0 = case.orbital_rate_rad_s
@@ -311,7 +321,7 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     limit = case.closed_loop_iterations
 
     x_hist, u_hist, m_hist, f_hist, r_hist, d_hist = [], [], [], [], [], []
-    iterations = converged = 0
+    iterations = converged = substeps = 0
     predicted = None
     atan2, asin, cos, sin = math.atan2, math.asin, math.cos, math.sin
     for k in range(steps + 1):
@@ -358,7 +368,18 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
         r_hist.append(r1)
         d_hist.append(deltas)
         if k < steps:
-            state = _midpoint_step_floats(state, loads.torque_Nm.tolist(), period, jx, jy, jz, w0, gg)
+            torque = loads.torque_Nm.tolist()
+            turn = math.sqrt(wx * wx + wy * wy + wz * wz) * period
+            parts = 1 if turn <= MAX_TURN_PER_STEP_RAD else math.ceil(min(turn / MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN + 1.0))
+            substeps += parts
+            if substeps > MAX_SUBSTEPS_PER_RUN:
+                raise NumericalError(
+                    f"the budget of {MAX_SUBSTEPS_PER_RUN} rigid-body steps was used up at t = {k * period:g} s, where the body "
+                    f"turns by {turn:.3g} rad per control period: the loop has lost the attitude (a shorter control_period_s keeps it)",
+                    parameter="control_period_s",
+                )
+            for _ in range(parts):
+                state = _midpoint_step_floats(state, torque, period / parts, jx, jy, jz, w0, gg)
 
     t = np.arange(steps + 1) * period
     xs = np.array(x_hist)

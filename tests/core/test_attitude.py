@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -196,6 +197,35 @@ def test_finite_horizon_response_with_fast_closed_loop_modes():
     assert np.abs(finite.euler_rad - closed.euler_rad).max() <= 1e-7 * math.radians(1.0)
     assert np.abs(finite.torque_Nm - closed.torque_Nm).max() <= 1e-9 * closed.peak_torque_Nm
     assert finite.settle_s == closed.settle_s
+
+
+def _sampled_loop_spectral_radius(case, period_s):
+    """Spectral radius of the linear model under the LQR with a zero-order hold of period_s."""
+    model = dy.linear_model(case.inertia_kgm2, case.orbital_rate_rad_s)
+    g = lqr_infinite(model.D, model.E, case.weights.Q, case.weights.R).G
+    block = np.zeros((9, 9))
+    block[:6, :6], block[:6, 6:] = model.D, model.E
+    phi = scipy.linalg.expm(block * period_s)
+    return float(np.abs(np.linalg.eigvals(phi[:6, :6] - phi[:6, 6:] @ g)).max())
+
+
+def test_long_control_periods_are_integrated_in_substeps(monkeypatch):
+    # Regression (found by tests/core/test_properties.py): one explicit-midpoint step per control
+    # period diverged once the body turned ~1 rad per period, and a 155 s period gave NaN.
+    # At 155 s the sampled loop is unstable (spectral radius 2.4): the run must tumble, finitely.
+    lost = at.table1_case(control_period_s=155.0)
+    assert _sampled_loop_spectral_radius(lost, 155.0) > 2.0
+    tumbling = at.simulate_attitude(lost)
+    assert np.all(np.isfinite(tumbling.series.euler_rad)) and np.all(np.isfinite(tumbling.series.rates_rad_s))
+    assert tumbling.settle_s is None and np.abs(tumbling.series.euler_rad).max() > math.radians(90.0)
+    # at 60 s it is stable (0.78) and settles; ten times finer substeps change the run little
+    kept = at.table1_case(control_period_s=60.0, initial_rates_rad_s=np.radians([0.5, -0.3, 0.4]))
+    assert _sampled_loop_spectral_radius(kept, 60.0) < 0.8
+    coarse = at.simulate_attitude(kept)
+    monkeypatch.setattr(at, "MAX_TURN_PER_STEP_RAD", at.MAX_TURN_PER_STEP_RAD / 10)
+    fine = at.simulate_attitude(kept)
+    assert coarse.settle_s == fine.settle_s is not None
+    assert np.abs(coarse.series.euler_rad - fine.series.euler_rad).max() <= 2e-3 * np.abs(fine.series.euler_rad).max()
 
 def test_reproduction_rows_keys():
     rows = at.reproduction_rows()
