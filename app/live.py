@@ -65,8 +65,11 @@ FIG8_ALTITUDES_KM = np.linspace(150.0, 1000.0, 35)
 FIG14_SCALES = np.linspace(0.25, 2.0, 8)
 
 REFINE_PARTS = ("attitude", "deorbit", "track", "lifetime", "authority")
-#: Nice levels below the server for the refine worker process.
+#: Nice levels below the server for the refine worker processes.
 REFINE_NICE = 10
+#: Refine worker processes: one per core, at most two. The second starts only when two
+#: refines overlap (several tabs), so that one tab's closed loop does not queue behind another's.
+REFINE_WORKERS = max(1, min(2, os.cpu_count() or 1))
 #: Earth-view trajectory: propagator samples kept, and two-body points drawn per interval.
 TRACK_SAMPLES = 240
 TRACK_SUBSTEPS = 10
@@ -228,7 +231,8 @@ class ResultCache:
 
 
 class RefineWorker:
-    """One worker process for the slow parts (closed loop, de-orbit, lifetime, Fig. 14).
+    """Worker processes for the slow parts (closed loop, de-orbit, lifetime, Fig. 14): one, and
+    a second (REFINE_WORKERS) only while refines of several tabs overlap.
 
     They run outside the server process so that they never hold its GIL while an
     ``/update`` for a slider is being answered. A refine checks before each part whether a
@@ -250,7 +254,7 @@ class RefineWorker:
             if self._pool is None:
                 # Lower priority: on a busy machine the slider's fast path gets the CPU first.
                 # The worker exits with the server, however the server ends (see init_worker).
-                self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                self._pool = ProcessPoolExecutor(max_workers=REFINE_WORKERS, mp_context=multiprocessing.get_context("spawn"),
                                                  initializer=init_worker, initargs=(REFINE_NICE, os.getpid()))
             return self._pool
 
