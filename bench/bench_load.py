@@ -8,17 +8,18 @@ a fresh temporary scenario store and studies directory, then runs a scripted use
 * drags one of the LQR sliders (q_angle, q_rate, r) as ``static/dashboard.js`` sends it:
   input events at 60 Hz, at most one ``/update`` in flight (the newest state is sent when
   the previous answer arrives), and ``/refine`` 250 ms after the last input event;
-* looks at the results for 1-3 s, then drags again;
-* every 5th drag: ``POST /api/v1/evaluate`` of its current scenario;
+* looks at the results for 2-6 s (``--think-s``), then drags again;
+* every 5th drag (the users out of step): ``POST /api/v1/evaluate`` of its current scenario;
 * every 8th drag: a 4-case study (re-entry against mass) ``POST /api/v1/studies``, polled
   every 0.5 s as ``static/study.js`` does, and its results fetched.
 
-First one user runs alone (the reference), then ``--clients`` users at once, each for
-``--duration-s``. Every client has a request budget and the run a hard time limit. An error
+After a warm-up (one of each request), one user runs alone (the reference), then
+``--clients`` users at once (opening their pages 0.1 s apart), each for ``--duration-s``. Every client has a request budget and the run a hard time limit. An error
 is a non-2xx answer, a failed request, or a wrong body: checked on arrival (shape, no stale
 answers for a serial client, no per-part errors) and afterwards against the core computed in
 this process (the linear settle time of every update, the closed-loop attitude of the
-refines and evaluations, every study row against a single evaluation). Reported: requests
+refines and evaluations for up to ``--max-closed-loop`` distinct LQR weights, every study row
+against a single evaluation). Reported: requests
 and errors per kind, p50/p95 latency alone and under load, and the server's RSS (main
 process and each child process) sampled with psutil.
 
@@ -64,11 +65,12 @@ INPUT_INTERVAL_S = 1 / 60
 REFINE_IDLE_S = 0.25
 #: The study page polls a running study this often.
 STUDY_POLL_S = 0.5
-#: Input events per drag (a drag of 0.13-0.5 s) and the pause between drags, s.
+#: Input events per drag (a drag of 0.13-0.5 s) and the pause between drags, s (uniform):
+#: the user reads the cards and plots the drag changed. ``--think-s 1 3`` is a stress pace.
 DRAG_EVENTS = (8, 30)
-THINK_S = (1.0, 3.0)
-#: Every EVALUATE_EVERY-th drag (from the 2nd) ends with POST /evaluate; every STUDY_EVERY-th
-#: (from the 3rd) with a study.
+THINK_S = (2.0, 6.0)
+#: Every EVALUATE_EVERY-th drag ends with POST /evaluate and every STUDY_EVERY-th with a study
+#: (user ``seed`` starts at drag ``seed`` modulo each, so that the users do not all do so together).
 EVALUATE_EVERY, STUDY_EVERY = 5, 8
 #: LQR sliders: scenario field and the log10 window of slider positions used (inside the
 #: dashboard's ranges; q_rate's left end means 0, as on the page).
@@ -89,7 +91,7 @@ STAGGER_S = 0.1
 STUDY_GRACE_S = 60.0
 
 #: A kind's p95 ratio is judged only when the lone user sent it at least this often.
-MIN_REFERENCE_SAMPLES = 5
+MIN_REFERENCE_SAMPLES = 3
 
 KINDS = ("session", "baseline", "update", "refine", "evaluate", "study_submit", "study_poll", "study_results")
 
@@ -161,12 +163,14 @@ class DashboardUser:
     """
 
     def __init__(self, base_url: str, seed: int, stop_at: float, hard_stop_at: float, budget: int,
-                 recorder: Recorder | None = None) -> None:
+                 recorder: Recorder | None = None, think_s: tuple[float, float] = THINK_S) -> None:
         self.base_url = base_url
+        self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.name = f"load-{seed}"
         self.stop_at, self.hard_stop_at = stop_at, hard_stop_at
         self.budget = budget
+        self.think_s = think_s
         self.rec = recorder if recorder is not None else Recorder()
         # A page's fetches carry its own origin (the server's guard checks it on POST).
         self.http = httpx.Client(base_url=base_url, timeout=REQUEST_TIMEOUT_S, headers={"Origin": base_url})
@@ -210,11 +214,11 @@ class DashboardUser:
             drag = 0
             while time.monotonic() < self.stop_at and self.scenario is not None:
                 self._drag()
-                if drag % EVALUATE_EVERY == 1:
+                if drag % EVALUATE_EVERY == self.seed % EVALUATE_EVERY:
                     self._evaluate()
-                if drag % STUDY_EVERY == 2:
+                if drag % STUDY_EVERY == self.seed % STUDY_EVERY:
                     self._study(drag)
-                self._sleep(self.rng.uniform(*THINK_S), until=self.stop_at)
+                self._sleep(self.rng.uniform(*self.think_s), until=self.stop_at)
                 drag += 1
         except Stop:
             pass
@@ -548,6 +552,7 @@ class MemoryMonitor:
 
     def __init__(self, pid: int, interval_s: float = 0.2) -> None:
         self.main = psutil.Process(pid)
+        self.main_nice = self.main.nice()
         self.interval_s = interval_s
         self.series: list[tuple[float, float]] = []  # (time, main RSS MB)
         self.children: dict[int, dict] = {}  # pid -> {role, nice, first_mb, last_mb, peak_mb, first_t, last_t}
@@ -600,20 +605,31 @@ class MemoryMonitor:
         values = [mb for t, mb in self.series if start <= t <= end]
         return max(values) if values else float("nan")
 
-    def snapshot(self) -> dict[int, float]:
-        """RSS (MB) of each child process now, by pid."""
+    def at(self, t: float) -> float:
+        """Main-process RSS (MB) of the last sample at or before ``t``."""
+        values = [mb for when, mb in self.series if when <= t]
+        return values[-1] if values else float("nan")
+
+    def snapshot(self) -> dict[int, tuple[float, float]]:
+        """(RSS MB, CPU seconds used so far) of each child process now, by pid; the main process under pid 0."""
         out = {}
-        for kid in self.main.children(recursive=True):
+        for pid, proc in [(0, self.main), *((kid.pid, kid) for kid in self.main.children(recursive=True))]:
             try:
-                out[kid.pid] = kid.memory_info().rss / 2**20
+                with proc.oneshot():
+                    cpu = proc.cpu_times()
+                    out[pid] = (proc.memory_info().rss / 2**20, cpu.user + cpu.system)
             except psutil.Error:
                 pass
         return out
 
+    def cpu_seconds(self, pid: int, before: dict, after: dict) -> float:
+        """CPU seconds a process used between two snapshots (from its start if it began later)."""
+        return after.get(pid, (0.0, 0.0))[1] - before.get(pid, (0.0, 0.0))[1]
+
 
 # --- phases ------------------------------------------------------------------------------------------
 def run_clients(url: str, clients: int, duration_s: float, *, budget: int, first_seed: int = 0,
-                grace_s: float = STUDY_GRACE_S) -> tuple[list[Recorder], float, bool]:
+                grace_s: float = STUDY_GRACE_S, think_s: tuple[float, float] = THINK_S) -> tuple[list[Recorder], float, bool]:
     """``clients`` users at once for ``duration_s``; returns their records, the wall time, and
     whether every client ended within the hard limit (duration + grace + 2 request timeouts).
 
@@ -621,7 +637,7 @@ def run_clients(url: str, clients: int, duration_s: float, *, budget: int, first
     """
     start = time.monotonic()
     stop_at, hard_stop_at = start + duration_s, start + duration_s + grace_s
-    users = [DashboardUser(url, first_seed + i, stop_at, hard_stop_at, budget) for i in range(clients)]
+    users = [DashboardUser(url, first_seed + i, stop_at, hard_stop_at, budget, think_s=think_s) for i in range(clients)]
     threads = [threading.Thread(target=u.run, name=f"client-{i}", daemon=True) for i, u in enumerate(users)]
     for i, t in enumerate(threads):
         time.sleep(max(0.0, start + i * STAGGER_S - time.monotonic()))
@@ -670,7 +686,8 @@ def latency_table(recorders: list[Recorder]) -> dict[str, dict]:
 
 
 def run_load_test(clients: int = 20, duration_s: float = 60.0, *, single_duration_s: float | None = None,
-                  budget: int | None = None, max_closed_loop: int | None = 100, settle_s: float = 3.0) -> dict:
+                  budget: int | None = None, max_closed_loop: int | None = 100, settle_s: float = 3.0,
+                  think_s: tuple[float, float] = THINK_S) -> dict:
     """The whole test (see the module docstring); returns every figure as a JSON-able dict.
 
     single_duration_s: how long the lone reference user runs first (default duration_s;
@@ -679,54 +696,84 @@ def run_load_test(clients: int = 20, duration_s: float = 60.0, *, single_duratio
     single_duration_s = duration_s if single_duration_s is None else single_duration_s
     budget = budget if budget is not None else int(40 * duration_s) + 100
     report: dict = {"clients": clients, "duration_s": duration_s, "single_duration_s": single_duration_s,
-                    "budget_per_client": budget, "cpu_count": os.cpu_count(), "load_average_start": os.getloadavg()}
+                    "budget_per_client": budget, "think_s": list(think_s), "cpu_count": os.cpu_count(), "load_average_start": os.getloadavg()}
+    phases: dict[str, float] = {}
+    mark = time.monotonic()
+
+    def lap(name: str) -> None:
+        nonlocal mark
+        now = time.monotonic()
+        phases[name], mark = round(now - mark, 2), now
+
     with running_server() as server:
+        lap("server start")
         monitor = MemoryMonitor(server.process.pid)
         rss_started = monitor.sample()
         monitor.start()
         warm = warm_up(server.url)
+        lap("warm-up")
         single: list[Recorder] = []
         if single_duration_s > 0:
-            single, _, _ = run_clients(server.url, 1, single_duration_s, budget=budget, first_seed=0)
+            single, _, _ = run_clients(server.url, 1, single_duration_s, budget=budget, first_seed=0, think_s=think_s)
+        lap("single user")
         time.sleep(settle_s)
         t_before = time.monotonic()
         rss_before, children_before = monitor.sample(), monitor.snapshot()
-        loaded, wall_s, in_time = run_clients(server.url, clients, duration_s, budget=budget, first_seed=0)
+        client_cpu_before = sum(psutil.Process().cpu_times()[:2])
+        loaded, wall_s, in_time = run_clients(server.url, clients, duration_s, budget=budget, first_seed=0, think_s=think_s)
         t_end = time.monotonic()
+        report["client_cpu_s_during_load"] = sum(psutil.Process().cpu_times()[:2]) - client_cpu_before
         time.sleep(settle_s)
         rss_after, children_after = monitor.sample(), monitor.snapshot()
         monitor.stop()
         report["load_average_end"] = os.getloadavg()
+        lap("load")
+    lap("server stop")
+    report["all_phases"] = latency_table([warm, *single, *loaded])
     report["single"] = latency_table(single) if single else None
     report["load"] = latency_table(loaded)
     report["load_wall_s"] = wall_s
     report["clients_ended_in_time"] = in_time
     report["rss_mb"] = {"started": rss_started, "before": rss_before, "after": rss_after,
                         "peak": monitor.peak(t_before, t_end), "growth": rss_after - rss_before,
-                        "children_before": sum(children_before.values()), "children_after": sum(children_after.values())}
+                        "load_quarters": [monitor.at(t_before + q * (t_end - t_before)) for q in (0.25, 0.5, 0.75, 1.0)],
+                        "children_before": sum(mb for pid, (mb, _) in children_before.items() if pid),
+                        "children_after": sum(mb for pid, (mb, _) in children_after.items() if pid)}
+    report["main_cpu_s_during_load"] = monitor.cpu_seconds(0, children_before, children_after)
     report["children"] = _children_summary(monitor, children_before, children_after)
     errors = [e for rec in [warm, *single, *loaded] for e in rec.errors]
     checked = verify([warm, *single, *loaded], max_closed_loop=max_closed_loop)
     report["verified"] = checked["counts"]
     report["errors"] = errors + checked["errors"] + ([] if in_time else ["some clients did not end within the hard time limit"])
     report["unfinished_studies"] = sum(rec.unfinished_studies for rec in loaded)
+    lap("verification")
+    report["phase_s"] = phases
     return report
 
 
-def _children_summary(monitor: MemoryMonitor, before: dict[int, float], after: dict[int, float]) -> list[dict]:
-    """Per role: how many processes, their peak RSS, and the RSS of those alive before and after the load."""
+def _children_summary(monitor: MemoryMonitor, before: dict, after: dict) -> list[dict]:
+    """Per role: how many processes, their peak RSS, the RSS of those alive before and after the
+    load, and the CPU seconds they used during it (those that ended during the load not counted)."""
+    from app.api.studies import STUDY_NICE
+    from app.live import REFINE_NICE
+
+    by_nice = {min(19, monitor.main_nice + REFINE_NICE): "refine worker", min(19, monitor.main_nice + STUDY_NICE): "study worker"}
     roles: dict[str, dict] = {}
     for pid, e in sorted(monitor.children.items()):
+        if e["role"] == "spawned worker":  # told apart by the nice level their initializer set
+            e["role"] = by_nice.get(e["nice"], "spawned worker")
         r = roles.setdefault(e["role"], {"role": e["role"], "processes": 0, "peak_mb": 0.0, "nice": set(),
-                                         "before_mb": 0.0, "after_mb": 0.0, "lived_through": 0})
+                                         "before_mb": 0.0, "after_mb": 0.0, "lived_through": 0, "cpu_s_during_load": 0.0})
         r["processes"] += 1
         r["peak_mb"] = max(r["peak_mb"], e["peak_mb"])
         if e["nice"] is not None:
             r["nice"].add(e["nice"])
+        if pid in after:
+            r["cpu_s_during_load"] += monitor.cpu_seconds(pid, before, after)
         if pid in before and pid in after:
             r["lived_through"] += 1
-            r["before_mb"] += before[pid]
-            r["after_mb"] += after[pid]
+            r["before_mb"] += before[pid][0]
+            r["after_mb"] += after[pid][0]
     for r in roles.values():
         r["nice"] = sorted(r["nice"])
     return list(roles.values())
@@ -740,7 +787,8 @@ def _fmt(x, spec: str = "8.1f") -> str:
 def print_report(report: dict) -> bool:
     """Print the tables; True if every target is met."""
     single, load = report["single"], report["load"]
-    print(f"{report['clients']} clients for {report['duration_s']:g} s (reference: 1 client for {report['single_duration_s']:g} s); "
+    print(f"{report['clients']} clients for {report['duration_s']:g} s (reference: 1 client for {report['single_duration_s']:g} s), "
+          f"{report['think_s'][0]:g}-{report['think_s'][1]:g} s between drags; "
           f"{report['cpu_count']} CPUs, load average {report['load_average_start'][0]:.1f} at start, "
           f"{report['load_average_end'][0]:.1f} at end")
     print(f"{'kind':<16}{'n alone':>8}{'p50':>8}{'p95':>8} |{'n load':>8}{'errors':>7}{'p50':>9}{'p95':>9}{'srv p95':>9}"
@@ -761,15 +809,20 @@ def print_report(report: dict) -> bool:
           f" kinds the lone user sent fewer than {MIN_REFERENCE_SAMPLES} times are not judged)")
     rss = report["rss_mb"]
     print(f"server RSS (main process): started {rss['started']:.1f} MB, before load {rss['before']:.1f} MB, "
-          f"peak {rss['peak']:.1f} MB, after {rss['after']:.1f} MB: growth {rss['growth']:+.1f} MB (target < 50 MB)")
+          f"peak {rss['peak']:.1f} MB, after {rss['after']:.1f} MB: growth {rss['growth']:+.1f} MB (target < 50 MB); "
+          "at each quarter of the load " + " / ".join(f"{mb:.1f}" for mb in rss["load_quarters"]) + " MB")
     print(f"children RSS (sum): before {rss['children_before']:.1f} MB, after {rss['children_after']:.1f} MB")
     for r in report["children"]:
         lived = (f", {r['lived_through']} alive throughout: {r['before_mb']:.1f} -> {r['after_mb']:.1f} MB"
                  if r["lived_through"] else "")
-        print(f"  {r['role']:<17} {r['processes']:>3} process(es), peak {r['peak_mb']:.1f} MB each at most, nice {r['nice']}{lived}")
+        print(f"  {r['role']:<17} {r['processes']:>3} process(es), peak {r['peak_mb']:.1f} MB each at most, nice {r['nice']}{lived};"
+              f" {r['cpu_s_during_load']:.1f} CPU-s during the load")
+    print(f"main process: {report['main_cpu_s_during_load']:.1f} CPU-s during the load ({report['load_wall_s']:.1f} s);"
+          f" the clients (this process): {report['client_cpu_s_during_load']:.1f} CPU-s")
     print("verified: " + ", ".join(f"{k} {v}" for k, v in report["verified"].items()))
     n_requests = sum(row["n"] for kind, row in load.items() if kind != "study_turnaround")
     print(f"requests under load: {n_requests} in {report['load_wall_s']:.1f} s; unfinished studies {report['unfinished_studies']}")
+    print("phases (s): " + ", ".join(f"{k} {v:g}" for k, v in report["phase_s"].items()))
     errors = report["errors"]
     print(f"errors: {len(errors)}" + "".join(f"\n  {e}" for e in errors[:20]))
     met = met and not errors and rss["growth"] < 50.0
@@ -784,10 +837,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--single-duration-s", type=float, default=None, help="the lone reference user's run (default --duration-s)")
     parser.add_argument("--budget", type=int, default=None, help="requests per client (default 40 per second of the run)")
     parser.add_argument("--max-closed-loop", type=int, default=100, help="distinct LQR weights whose closed loop is re-run here")
+    parser.add_argument("--think-s", type=float, nargs=2, default=THINK_S, metavar=("LOW", "HIGH"),
+                        help=f"pause between drags, uniform (default {THINK_S[0]:g} {THINK_S[1]:g})")
     parser.add_argument("--json", metavar="FILE", help="also write every figure to FILE")
     args = parser.parse_args(argv)
     report = run_load_test(args.clients, args.duration_s, single_duration_s=args.single_duration_s, budget=args.budget,
-                           max_closed_loop=args.max_closed_loop)
+                           max_closed_loop=args.max_closed_loop, think_s=tuple(args.think_s))
     met = print_report(report)
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
