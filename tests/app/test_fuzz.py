@@ -19,8 +19,9 @@ queues is cancelled and purged right away; at the end no study thread, server th
 worker process of the run is left.
 
 The run is seeded (``SEED``), so CI sends the same cases each time; ``bench/fuzz_api.py``
-runs 10x the cases with a new seed. Measured on the shared 2-core machine: ~1300 cases in
-~35 s (figures in bench/README.md, "API fuzzing").
+runs 10x the cases with a new seed. Measured on the shared 2-core machine while other
+engineers ran their tests: 1282 cases in 43-49 s of fuzzing, 46-53 s for the whole test
+(figures in bench/README.md, "API fuzzing").
 """
 
 from __future__ import annotations
