@@ -14,6 +14,7 @@ from app.settings import Settings
 
 from .errors import install_error_handlers
 from .guard import RequestGuard, allowed_hosts_for
+from .models import error_responses
 from .router import api_router
 from .workers import create_executor
 
@@ -65,6 +66,12 @@ def create_api_app(settings: Settings | None = None) -> FastAPI:
         docs_url="/docs",
         openapi_url="/openapi.json",
         lifespan=_lifespan,
+        # What the request guard may answer to any route (app.api.guard).
+        responses=error_responses({
+            400: "a Host header this server does not answer to (loc header.host)",
+            403: "a state-changing request from another origin (loc header.origin)",
+            413: "a request body over the size limit (loc body)",
+        }),
     )
     app.state.settings = settings if settings is not None else Settings()
     app.state.executor = None
