@@ -25,6 +25,11 @@ from .errors import AtmosphereRangeError, check_finite, check_range
 MSIS_ALTITUDE_RANGE_M = (0.0, 1000e3)
 #: Valid altitude range of the exponential model, m (Vallado's table covers 0-1000 km).
 EXPONENTIAL_ALTITUDE_RANGE_M = (0.0, 1000e3)
+#: Highest temperature taken from NRLMSIS, K. Over 0-1000 km, F10.7 and F10.7a in 0-400 sfu
+#: and Ap in 0-400 the model gives at most ~1960 K, except for inconsistent indices (a daily
+#: F10.7 far below its 81-day mean, e.g. 0 and 400), where it answers 1e12 K or more with a
+#: finite but wrong density (tests/core/test_atmosphere.py, tests/app/test_failures.py).
+MSIS_MAX_TEMPERATURE_K = 5000.0
 
 _SPECIES_ORDER = ("N2", "O2", "O", "He", "H", "Ar", "N", "anomalous_O", "NO")
 _SPECIES_MASS_KG = np.array([SPECIES_MASS_AMU[k] for k in _SPECIES_ORDER]) * AMU
@@ -89,9 +94,11 @@ def nrlmsis(
     ``altitude_m``, ``latitude_rad``, ``longitude_rad`` and ``time`` (datetime64, UTC)
     broadcast together. Indices come from ``space_weather`` or, per point, from the arrays
     ``f107``, ``f107a`` and ``ap`` (which override it); a solar-cycle profile passes arrays.
-    NRLMSIS returns NaN for some index combinations (a daily F10.7 far below F10.7a): by
-    default that raises :class:`AtmosphereRangeError`; batch callers that isolate failing
-    cases themselves pass ``on_nonfinite="nan"`` and get the NaN back.
+    NRLMSIS returns NaN for some index combinations (a daily F10.7 far below F10.7a), and
+    for others a finite but unphysical state (temperatures of 1e12 K and more, above
+    MSIS_MAX_TEMPERATURE_K): by default either raises :class:`AtmosphereRangeError`; batch
+    callers that isolate failing cases themselves pass ``on_nonfinite="nan"`` and get NaN
+    for those points.
     """
     import pymsis
 
@@ -128,17 +135,25 @@ def nrlmsis(
     ).reshape(n, -1).astype(float)
     density = out[:, 0]
     temperature = out[:, 10]
-    if on_nonfinite == "raise" and not (np.isfinite(density.sum()) and np.isfinite(temperature.sum())):
-        bad = int(np.flatnonzero(~(np.isfinite(density) & np.isfinite(temperature)))[0])
-        raise AtmosphereRangeError(
-            "NRLMSIS returned a non-finite state for f107={:g}, f107a={:g}, ap={:g} at {:g} km: "
-            "the indices are inconsistent or outside the model's domain".format(
-                float(f107.ravel()[bad]), float(f107a.ravel()[bad]), float(ap.ravel()[bad]), float(alt.ravel()[bad]) / 1e3),
-            parameter="f107",
-        )
+    with np.errstate(invalid="ignore"):  # NaN compares False: caught as not finite
+        valid = (density > 0.0) & (temperature > 0.0) & (temperature <= MSIS_MAX_TEMPERATURE_K)
+    if not valid.all():
+        bad = int(np.flatnonzero(~valid)[0])
+        if on_nonfinite == "raise":
+            finite = np.isfinite(density[bad]) and np.isfinite(temperature[bad])
+            what = f"an unphysical state (temperature {temperature[bad]:.3g} K)" if finite else "a non-finite state"
+            raise AtmosphereRangeError(
+                "NRLMSIS returned {} for f107={:g}, f107a={:g}, ap={:g} at {:g} km: "
+                "the indices are inconsistent or outside the model's domain".format(
+                    what, float(f107.ravel()[bad]), float(f107a.ravel()[bad]), float(ap.ravel()[bad]), float(alt.ravel()[bad]) / 1e3),
+                parameter="f107",
+            )
+        density, temperature = np.where(valid, density, np.nan), np.where(valid, temperature, np.nan)
     number = out[:, 1:10]
     number[np.isnan(number)] = 0.0  # some species are NaN at some heights
-    mean_mass = (number @ _SPECIES_MASS_KG) / number.sum(axis=1)
+    total = number.sum(axis=1)
+    mean_mass = (number @ _SPECIES_MASS_KG) / np.where(valid, total, 1.0)
+    mean_mass[~valid] = np.nan
     return AtmosphereState(density.reshape(shape), temperature.reshape(shape), mean_mass.reshape(shape))
 
 

@@ -310,7 +310,7 @@ def evaluate_deorbit(scenario: Scenario) -> dict:
     """Numerical de-orbit (Table 3 case, Fig. 12): re-entry time, its solar-activity spread, the series."""
     with _numerics("deorbit"):
         case = deorbit_case(scenario)
-        with _at("deorbit"):
+        with _at("deorbit", _orbit_failure_fields(scenario)):
             result = propagate_deorbit(case)
             spread = reentry_spread(case, f107_values=SPREAD_F107)
         s = result.series
@@ -333,11 +333,17 @@ def evaluate_deorbit(scenario: Scenario) -> dict:
         })
 
 
+def _orbit_failure_fields(scenario: Scenario) -> dict[str, str]:
+    """Where a failure of the propagation points: NRLMSIS without a valid density for the
+    indices is the space weather's fault (the solar cycle's, when one is given)."""
+    return {"space_weather": "environment.solar_cycle" if scenario.environment.solar_cycle is not None else "environment.f107"}
+
+
 def evaluate_lifetime(scenario: Scenario) -> dict:
     """Orbital lifetime of the de-orbit configuration and the 25-year / 5-year rules."""
     with _numerics("lifetime"):
         case = deorbit_case(scenario)
-        with _at("deorbit"):
+        with _at("deorbit", _orbit_failure_fields(scenario)):
             result = estimate_lifetime(case)
         return _finite({
             "days": result.days,

@@ -68,7 +68,7 @@ from .orbit import (
     propagate_deorbit,
     state_from_elements,
 )
-from .solar import SolarCycle, SpaceWeather
+from .solar import SolarCycle, SpaceWeather, profile_indices
 
 #: The debris-mitigation limits, s.
 RULE_25Y_S = 25.0 * SECONDS_PER_JULIAN_YEAR
@@ -264,8 +264,10 @@ class _AveragedDrag:
         stencil = self.density.evaluate(np.array([0]), r[None], times[None])
         rho = np.exp(stencil[3][0, :, 1])
         if not np.all(np.isfinite(rho)):
-            raise NumericalError(f"NRLMSIS gave a non-finite density at t = {t:.6g} s: the space-weather indices are "
-                                 "outside the model's range", parameter="space_weather")
+            bad = int(np.flatnonzero(~np.isfinite(rho))[0])
+            f107, f107a, _ = profile_indices(self.density.weather[0], times[bad])
+            raise NumericalError(f"NRLMSIS gave a non-finite density at t = {t:.6g} s (F10.7 = {float(f107):g}, F10.7a = "
+                                 f"{float(f107a):g}): the space-weather indices are outside the model's range", parameter="space_weather")
         f = drag_acceleration(air_relative_velocity(r, v, self.case.corotating_atmosphere), rho, self.bc)
         weights = (1.0 - e * np.cos(ecc_anomaly)) / k  # dM = (1 - e cos E) dE
         h_vec = _cross(r[0], v[0])

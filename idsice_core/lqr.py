@@ -129,8 +129,10 @@ def lqr_finite(D, E, Q, R, horizon_s: float, t_s=None, *, rtol: float = 1e-9) ->
     t_s defaults to 1 s steps over [0, t_f]. Integrated with LSODA, which switches to BDF
     where the equation is stiff: strong weights (large Q/R) give fast closed-loop modes, and
     an explicit method's steps shrink with them (DOP853 needed hours for q/r ~ 1e2 at 3000 s;
-    LSODA takes tens of ms for any weights). The absolute tolerance is scaled by the algebraic
-    solution.
+    LSODA takes tens of ms for any weights). The equation is integrated for K / s, s the size
+    of the algebraic solution (or of Q t_f without one), so that weights of any magnitude
+    keep the unknowns near 1: with K itself, q_angle = 1e-300 put the tolerances among the
+    subnormal numbers and the gains came out NaN.
     """
     D = check_finite("D", D, error=ControlDesignError)
     E = check_finite("E", E, error=ControlDesignError)
@@ -141,20 +143,26 @@ def lqr_finite(D, E, Q, R, horizon_s: float, t_s=None, *, rtol: float = 1e-9) ->
     if t.ndim != 1 or t.size < 1 or t.min() < 0 or t.max() > tf * (1 + 1e-12):
         raise ControlDesignError(f"t_s must be a 1-d grid inside [0, {tf:g}] s", parameter="t_s")
     w = E @ np.linalg.solve(r, E.T)
-
-    def rhs(_t, k_flat):
-        k = k_flat.reshape(n, n)
-        dk = -k @ D - D.T @ k + k @ w @ k - q  # Eq. (33)
-        return dk.reshape(-1)
-
     try:
         scale = float(np.abs(lqr_infinite(D, E, q, r).K).max())
     except ControlDesignError:
         scale = float(np.abs(q).max()) * tf
-    sol = solve_ivp(rhs, (tf, float(t.min())), np.zeros(n * n), method="LSODA", rtol=rtol, atol=1e-12 * max(scale, 1e-300), dense_output=True)
+    scale = scale if scale > 0.0 and np.isfinite(scale) else 1.0  # Q = 0: K = 0 whatever the scale
+    w_scaled, q_scaled = w * scale, q / scale
+
+    def rhs(_t, p_flat):  # Eq. (33) for P = K / scale
+        p = p_flat.reshape(n, n)
+        dp = -p @ D - D.T @ p + p @ w_scaled @ p - q_scaled
+        return dp.reshape(-1)
+
+    sol = solve_ivp(rhs, (tf, float(t.min())), np.zeros(n * n), method="LSODA", rtol=rtol, atol=1e-12, dense_output=True)
     if not sol.success:
-        raise ControlDesignError(f"the Riccati differential equation (Eq. 33) failed to integrate: {sol.message}", parameter="horizon_s")
-    ks = sol.sol(t).T.reshape(-1, n, n)
+        raise ControlDesignError(f"the Riccati differential equation (Eq. 33) failed to integrate for these weights: {sol.message}",
+                                 parameter="weights")
+    ks = scale * sol.sol(t).T.reshape(-1, n, n)
+    if not np.all(np.isfinite(ks)):
+        raise ControlDesignError("the finite-horizon Riccati solution (Eq. 33) is not finite for these weights: "
+                                 "q_angle, q_rate and r span more than double precision holds", parameter="weights")
     ks[t >= tf] = 0.0  # the terminal condition exactly (LSODA's interpolant is off by ~1e-20 relative there)
     ks = 0.5 * (ks + np.swapaxes(ks, 1, 2))
     gs = np.einsum("ij,tjk->tik", np.linalg.solve(r, E.T), ks)  # Eq. (32)

@@ -94,6 +94,12 @@ MAX_ORBIT_ALT_M = 100_000e3
 END_ALT_RANGE_M = (60e3, 400e3)
 #: Longest run accepted, s (200 Julian years).
 MAX_DURATION_S = 200.0 * SECONDS_PER_JULIAN_YEAR
+#: Largest ballistic coefficient Cd A / m accepted, m^2/kg: ten times a bare 2 um film's
+#: (~800 m^2/kg with Cd 2.2), beyond anything that flies. Past it the drag-limited steps
+#: outrun the step budget: at the Table 3 orbit 1e4 m^2/kg re-enters in 162 steps (0.6 s),
+#: 1.4e5 in 8,273 (14 s), and 1e8 (10 x 1e4 m^2 / 1 g) falls like a feather until the
+#: 10,000-step budget is spent, 40 s later.
+MAX_BALLISTIC_COEFFICIENT_M2_KG = 1e4
 #: Default limit of a Cowell run, s (60 days).
 DEFAULT_MAX_DURATION_S = 60.0 * SECONDS_PER_DAY
 #: Top of the atmosphere models, m; above it log(rho) continues with the scale height below.
@@ -533,6 +539,14 @@ class DeorbitCase:
         check_positive("mass_kg", self.mass_kg, unit="kg", error=OrbitError)
         check_positive("area_m2", self.area_m2, unit="m^2", error=OrbitError)
         check_range("cd", self.cd, 0.0, 20.0, low_inclusive=False, error=OrbitError)
+        if self.ballistic_coefficient_m2_kg > MAX_BALLISTIC_COEFFICIENT_M2_KG:
+            raise OrbitError(
+                f"the ballistic coefficient Cd A / m = {self.cd:g} x {self.area_m2:g} m^2 / {self.mass_kg:g} kg = "
+                f"{self.ballistic_coefficient_m2_kg:.3g} m^2/kg must be at most {MAX_BALLISTIC_COEFFICIENT_M2_KG:g} m^2/kg, ten times "
+                "a bare 2 um film's (its drag would need integration steps far shorter than a run may take): "
+                "raise mass_kg or lower cd or area_m2",
+                parameter="ballistic_coefficient",
+            )
         check_space_weather(self.space_weather)
         object.__setattr__(self, "epoch", parse_epoch(self.epoch))
         if self.atmosphere not in ATMOSPHERES:
@@ -606,6 +620,8 @@ class DeorbitResult:
     was reached. message: a sentence for the user ("re-entered after 3.26 h",
     "did not re-enter within 60 days"). status: "reentered", "max_duration" or
     "failed" (a numerical failure, with the reason in message). n_steps: accepted steps.
+    failed_parameter: the input a failure points at ("space_weather" when NRLMSIS had no
+    valid density for the indices), else None.
     """
 
     reentry_s: float | None
@@ -614,6 +630,7 @@ class DeorbitResult:
     series: DeorbitSeries
     status: Status = "reentered"
     n_steps: int = 0
+    failed_parameter: str | None = None
 
 
 def _format_duration(seconds: float) -> str:
@@ -782,7 +799,7 @@ def propagate_deorbit(case: DeorbitCase, settings: IntegratorSettings = DEFAULT_
     """
     result = propagate_deorbit_batch([case], settings)[0]
     if result.status == "failed":
-        raise NumericalError(result.message, parameter="case")
+        raise NumericalError(result.message, parameter=result.failed_parameter or "case")
     return result
 
 
@@ -835,6 +852,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
     status = np.array(["running"] * n, dtype=object)
     reentry = np.full(n, np.nan)
     fail_reason = [""] * n
+    fail_parameter: list[str | None] = [None] * n
     n_steps = np.zeros(n, int)
     h_cap = np.full(n, np.inf)
     # step-control data from the end of the last step (or the start)
@@ -884,6 +902,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
                 f107, f107a, _ = profile_indices(density.weather[k], t[k])
                 fail_reason[k] = (f"failed: NRLMSIS gave a non-finite density at t = {t[k]:.6g} s (F10.7 = {float(f107):g}, "
                                   f"F10.7a = {float(f107a):g}): the indices are outside the model's range")
+                fail_parameter[k] = "space_weather"
             status[bad] = "failed"
             active[bad] = False
             continue
@@ -916,16 +935,20 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         if np.any(tiny & (t_max[act] - t0 > settings.min_step_s)):
             bad = act[tiny & (t_max[act] - t0 > settings.min_step_s)]
             for k in bad:
-                fail_reason[k] = f"failed: step size fell below {settings.min_step_s:g} s at t = {t[k]:.6g} s"
+                fail_reason[k] = (f"failed: step size fell below {settings.min_step_s:g} s at t = {t[k]:.6g} s: the drag "
+                                  f"(Cd A / m = {bc[k]:.3g} m^2/kg) changes the orbit faster than the integrator can follow")
             status[bad] = "failed"
             active[bad] = False
             continue
         spent = n_steps[act] >= settings.max_steps
         if np.any(spent):
             bad = act[spent]
-            for k in bad:
-                fail_reason[k] = (f"failed: the budget of {settings.max_steps} integration steps was used up at "
-                                  f"t = {t[k]:.6g} s (IntegratorSettings.max_steps)")
+            for k, free_step in zip(bad, period[spent] / settings.steps_per_revolution):
+                mean_step = t[k] / n_steps[k]
+                why = (f"the drag (Cd A / m = {bc[k]:.3g} m^2/kg) allows only short steps" if mean_step < 0.1 * free_step
+                       else "the orbit decays too slowly for a step-by-step run of this length")
+                fail_reason[k] = (f"failed: the budget of {settings.max_steps} integration steps was used up at t = {t[k]:.6g} s "
+                                  f"({_format_duration(t[k])}) before re-entry, {mean_step:.3g} s per step: {why}")
             status[bad] = "failed"
             active[bad] = False
             continue
@@ -1040,7 +1063,7 @@ def _propagate_group(cases, settings: IntegratorSettings, model: str, include_j2
         status[out_of_time] = "max_duration"
         active[out_of_time] = False
 
-    return [_result(k, cases[k], status[k], reentry[k], fail_reason[k], n_steps[k], rec_idx, rec_t, rec_r, rec_v)
+    return [_result(k, cases[k], status[k], reentry[k], fail_reason[k], n_steps[k], rec_idx, rec_t, rec_r, rec_v, fail_parameter[k])
             for k in range(n)]
 
 
@@ -1103,7 +1126,7 @@ def _first_crossing(col: _Collocation, r0, v0, h, big_f, end_alt, n_grid: int = 
     return hi
 
 
-def _result(k, case: DeorbitCase, status, reentry, reason, n_steps, rec_idx, rec_t, rec_r, rec_v) -> DeorbitResult:
+def _result(k, case: DeorbitCase, status, reentry, reason, n_steps, rec_idx, rec_t, rec_r, rec_v, parameter=None) -> DeorbitResult:
     idx = np.concatenate(rec_idx)
     sel = np.flatnonzero(idx == k)
     tt = np.concatenate(rec_t)[sel]
@@ -1119,7 +1142,7 @@ def _result(k, case: DeorbitCase, status, reentry, reason, n_steps, rec_idx, rec
                              "reentered", int(n_steps))
     if status == "max_duration":
         return DeorbitResult(None, False, not_reentered_message(case.max_duration_s), series, "max_duration", int(n_steps))
-    return DeorbitResult(None, False, reason or "failed", series, "failed", int(n_steps))
+    return DeorbitResult(None, False, reason or "failed", series, "failed", int(n_steps), parameter)
 
 
 # --- studies ------------------------------------------------------------------------------------------
