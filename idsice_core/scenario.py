@@ -17,6 +17,10 @@ omitted field takes the value of the paper's baseline (Qu, Xu, Luo 2019):
 The limits on the work one scenario may ask for (``LIMITS``) are enforced here, so a file,
 a REST request and a slider all meet the same bounds; the message names the limit.
 
+Lengths, masses, temperatures, moduli and the motor speed have physical lower bounds (1 mm,
+1 g, 1 K, ...) instead of "> 0": down at the smallest floats the models over- or underflow
+(a subnormal wall temperature gives Tw/T = 0), which tests/core/test_properties.py found.
+
 Like all of ``idsice_core`` it imports no web library. :mod:`idsice_core.evaluate` turns a
 scenario into SI inputs of the core models and into results.
 """
@@ -35,6 +39,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from .environment import DEFAULT_EPOCH
 from .frame import DEFAULT_GAS_MOLES, FrameMaterial
 from .geometry import PAPER_TABLE1_INERTIA_KGM2
+from .motor import MIN_RATED_SPEED_RPM
 
 SCHEMA_ID = "idsice-scenario/1"
 
@@ -98,22 +103,22 @@ def _cross_error(loc: tuple, message: str, value: Any) -> ValidationError:
     )
 
 
-Inertia = Annotated[float, Field(gt=0.0, le=1e6, description="principal moment, kg m^2"), JSON_NUMBER]
+Inertia = Annotated[float, Field(gt=1e-9, le=1e6, description="principal moment, kg m^2"), JSON_NUMBER]
 
 
 class SpacecraftSpec(_Section):
     """Geometry and masses (paper section 3.1, Eq. 15). Lengths in m, masses in kg."""
 
-    cubesat_edge_m: Number = Field(0.1, gt=0.0, le=10.0, description="CubeSat edge a, m")
-    cubesat_mass_kg: Number = Field(1.33, gt=0.0, le=1000.0, description="CubeSat mass m1, kg")
+    cubesat_edge_m: Number = Field(0.1, gt=1e-3, le=10.0, description="CubeSat edge a, m")
+    cubesat_mass_kg: Number = Field(1.33, gt=1e-3, le=1000.0, description="CubeSat mass m1, kg")
     sail_count: Integer = Field(4, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
-    sail_length_m: Number = Field(8.0, gt=0.0, le=100.0, description="sail length l along z_b, m")
-    sail_width_m: Number = Field(2.0, gt=0.0, le=100.0, description="sail width w along y_b, m")
+    sail_length_m: Number = Field(8.0, gt=1e-3, le=100.0, description="sail length l along z_b, m")
+    sail_width_m: Number = Field(2.0, gt=1e-3, le=100.0, description="sail width w along y_b, m")
     sail_mass_kg: Number = Field(0.0, ge=0.0, le=100.0, description="mass of one sail m3, kg")
     element_mass_kg: Number = Field(0.0125, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
     frame_mass_kg: Number = Field(0.57, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
     sail_scale: Number = Field(
-        1.0, gt=0.0, le=16.0,
+        1.0, gt=1e-3, le=16.0,
         description="multiplies each sail's area, keeping its aspect ratio (Fig. 14); applied to sail_length_m and sail_width_m",
     )
     inertia_override_kgm2: tuple[Inertia, Inertia, Inertia] | None = Field(
@@ -127,7 +132,7 @@ class SurfaceSpec(_Section):
 
     sigma_n: Number = Field(1.0, ge=0.0, le=1.0, description="normal accommodation coefficient")
     sigma_t: Number = Field(1.0, ge=0.0, le=1.0, description="tangential accommodation coefficient")
-    wall_temperature_K: Number = Field(300.0, gt=0.0, le=5000.0, description="sail temperature Tw, K")
+    wall_temperature_K: Number = Field(300.0, gt=1.0, le=5000.0, description="sail temperature Tw, K")
     faces: Literal["two", "one"] = Field("two", description='"two": both faces of the thin sail; "one": windward only (the paper)')
 
 
@@ -186,7 +191,7 @@ class LqrSpec(_Section):
 
     q_angle: Number = Field(1.0, ge=0.0, le=1e12, description="weight on the Euler angles (paper: 1)")
     q_rate: Number = Field(0.0, ge=0.0, le=1e12, description="weight on the Euler rates (paper: 0)")
-    r: Number = Field(1e12, gt=0.0, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
+    r: Number = Field(1e12, gt=1e-6, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
     horizon: Literal["infinite", "finite"] = Field(
         "infinite", description='"infinite": algebraic Riccati; "finite": Eq. (33) with K(t_f) = 0 at t_f = duration_s'
     )
@@ -251,7 +256,7 @@ class MotorSpec(_Section):
     """Stepper motor of each element, Table 2 (OT-16GA030PA-115)."""
 
     rated_power_W: Number = Field(0.36, gt=0.0, le=100.0, description="rated power, W")
-    rated_speed_rpm: Number = Field(34.0, gt=0.0, le=10000.0, description="rated speed, rpm")
+    rated_speed_rpm: Number = Field(34.0, gt=MIN_RATED_SPEED_RPM, le=10000.0, description="rated speed, rpm")
     rated_torque_mNm: Number = Field(23.52, gt=0.0, le=10000.0, description="rated torque, mN m")
     step_deg: Number = Field(0.0, ge=0.0, lt=90.0, description="step angle, deg; 0 = no quantisation")
 
@@ -260,13 +265,13 @@ class FrameSpec(_Section):
     """Inflatable frame (section 5.1, Eqs. 34-37); defaults documented in idsice_core.frame."""
 
     gas_moles: Number = Field(DEFAULT_GAS_MOLES, ge=0.0, le=1e4, description="gas in the frame, mol")
-    tube_inner_radius_m: Number = Field(_FRAME.tube_inner_radius_m, gt=0.0, le=1.0, description="tube inner radius r, m")
-    wall_thickness_m: Number = Field(_FRAME.wall_thickness_m, gt=0.0, le=0.1, description="wall thickness d, m")
-    wall_modulus_Pa: Number = Field(_FRAME.wall_modulus_Pa, gt=0.0, le=1e12, description="wall Young's modulus E2, Pa")
-    allowable_stress_Pa: Number = Field(_FRAME.allowable_stress_Pa, gt=0.0, le=1e11, description="allowable stress [sigma], Pa")
-    deflection_ratio: Number = Field(_FRAME.deflection_ratio, gt=0.0, le=1.0, description="allowable deflection / span, epsilon")
+    tube_inner_radius_m: Number = Field(_FRAME.tube_inner_radius_m, gt=1e-4, le=1.0, description="tube inner radius r, m")
+    wall_thickness_m: Number = Field(_FRAME.wall_thickness_m, gt=1e-7, le=0.1, description="wall thickness d, m")
+    wall_modulus_Pa: Number = Field(_FRAME.wall_modulus_Pa, gt=1e3, le=1e12, description="wall Young's modulus E2, Pa")
+    allowable_stress_Pa: Number = Field(_FRAME.allowable_stress_Pa, gt=1e3, le=1e11, description="allowable stress [sigma], Pa")
+    deflection_ratio: Number = Field(_FRAME.deflection_ratio, gt=1e-6, le=1.0, description="allowable deflection / span, epsilon")
     gas_gamma: Number = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
-    gas_temperature_K: Number = Field(_FRAME.gas_temperature_K, gt=0.0, le=1000.0, description="gas temperature T, K")
+    gas_temperature_K: Number = Field(_FRAME.gas_temperature_K, gt=1.0, le=1000.0, description="gas temperature T, K")
     load_altitude_km: OptionalNumber = Field(
         None, ge=100.0, le=1000.0,
         description="altitude of the load case (sails face-on, DO), km; null = the orbit's perigee_alt_km",

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from idsice_core import evaluate as ev
 from idsice_core.errors import ConfigurationError, IdsiceError, NumericalError
-from idsice_core.scenario import Scenario, baseline_scenario, load_scenario
+from idsice_core.scenario import Scenario, baseline_scenario, describe_errors, load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -278,3 +279,51 @@ def test_attitude_with_a_subnormal_motor_step_is_finite():
     fine = ev.evaluate_attitude(load_scenario({"motor": {"step_deg": 2.2250738585e-313}, "attitude": {"series_points": 20}}))
     continuous = ev.evaluate_attitude(load_scenario({"attitude": {"series_points": 20}}))
     assert fine["settle_s"] == continuous["settle_s"] and fine["energy_J"] == pytest.approx(continuous["energy_J"], rel=1e-9)
+
+
+#: Every strictly positive quantity of the schema at once, just above its lower bound.
+SMALLEST_FIELDS = {
+    "spacecraft": ("cubesat_edge_m", "cubesat_mass_kg", "sail_length_m", "sail_width_m", "sail_scale"),
+    "surface": ("wall_temperature_K",),
+    "frame": ("tube_inner_radius_m", "wall_thickness_m", "wall_modulus_Pa", "allowable_stress_Pa", "deflection_ratio", "gas_temperature_K"),
+    "motor": ("rated_speed_rpm",),
+}
+
+
+def _just_above_lower_bound(section: str, name: str) -> float:
+    from annotated_types import Gt
+
+    model = type(getattr(Scenario(), section))
+    (low,) = [m.gt for m in model.model_fields[name].metadata if isinstance(m, Gt)]
+    return math.nextafter(low, math.inf)
+
+
+def test_the_smallest_values_of_the_schema_evaluate_to_finite_results():
+    # Regression (found by tests/core/test_properties.py): "> 0" bounds admitted subnormal values,
+    # for which Tw/T underflowed to 0 (an error blamed on attitude.altitude_km), the frame's
+    # minimum gas became inf, sail_scale x sail_length_m underflowed, and 1/J overflowed.
+    import json
+
+    data = {section: {name: _just_above_lower_bound(section, name) for name in names} for section, names in SMALLEST_FIELDS.items()}
+    data["spacecraft"]["inertia_override_kgm2"] = [math.nextafter(1e-9, 1.0)] * 3
+    data["frame"]["load_altitude_km"] = 100.0
+    data["attitude"] = {"lqr": {"r": math.nextafter(1e-6, 1.0)}, "series_points": 20}
+    data["deorbit"] = {"mass_kg": 1e-3, "mode": "CS", "cd": None, "area_m2": None, "max_days": 0.01, "series_points": 20}
+    scenario = load_scenario(data)
+    results = ev.evaluate(scenario)
+    json.dumps(results, allow_nan=False)
+    sizing = results["sizing"]
+    assert sizing["flow"]["wall_to_gas_temperature"] > 0 and 0 < sizing["frame"]["min_moles"] < sizing["frame"]["gas_moles"]
+    assert sizing["sail_length_m"] == pytest.approx(1e-3 * math.sqrt(1e-3), rel=1e-12)  # 1 mm at 1e-3 of the area
+    assert results["attitude"]["energy_J"] >= 0 and results["deorbit"]["area_m2"] == pytest.approx(1e-6, rel=1e-12)  # the 1 mm cube
+    for path, tiny in (("surface.wall_temperature_K", 5e-324), ("frame.deflection_ratio", 5e-324), ("spacecraft.sail_scale", 1e-300),
+                       ("motor.rated_speed_rpm", 5e-324), ("attitude.lqr.r", 5e-324)):
+        section, *rest = path.split(".")
+        data = {section: {}}
+        node = data[section]
+        for key in rest[:-1]:
+            node = node.setdefault(key, {})
+        node[rest[-1]] = tiny
+        with pytest.raises(ValidationError) as info:
+            load_scenario(data)
+        assert [e["path"] for e in describe_errors(info.value)] == [path]
