@@ -140,6 +140,8 @@ class Recorder:
     studies: list[tuple[list[float], list, list]] = field(default_factory=list)  # masses, columns, rows
     study_turnaround_s: list[float] = field(default_factory=list)
     unfinished_studies: int = 0
+    resets: list[tuple[str, float, str]] = field(default_factory=list)  # kind, idle s before it, error: sent again
+    refine_parts_ms: list[dict] = field(default_factory=list)  # the server's time per refine part
 
 
 class Stop(Exception):
@@ -176,6 +178,7 @@ class DashboardUser:
         self.http = httpx.Client(base_url=base_url, timeout=REQUEST_TIMEOUT_S, headers={"Origin": base_url})
         self.scenario: dict | None = None
         self.session_id: str | None = None
+        self.last_answer_at = time.monotonic()
         self.seq = 0
         self.positions = {"q_angle": 0.0, "q_rate": -3.0, "r": 12.0}  # the baseline: 1, 0, 1e12
 
@@ -186,14 +189,25 @@ class DashboardUser:
             raise Stop
         self.budget -= 1
         start = time.perf_counter()
+        idle_s = time.monotonic() - self.last_answer_at
         try:
-            response = self.http.request(method, path, json=body)
+            try:
+                response = self.http.request(method, path, json=body)
+            except (httpx.ReadError, httpx.WriteError, httpx.RemoteProtocolError) as exc:
+                # The server closed the kept-alive connection as the request went out (uvicorn
+                # closes idle ones after 5 s). A browser sends the request again on a new
+                # connection; so does this client, once, and counts it.
+                self.rec.resets.append((kind, round(idle_s, 3), f"{type(exc).__name__}: {exc}"))
+                self.budget -= 1
+                response = self.http.request(method, path, json=body)
             latency = time.perf_counter() - start
             data = response.json() if response.headers.get("content-type", "").startswith("application/json") else None
         except (httpx.HTTPError, ValueError) as exc:
             self.rec.samples.append(Sample(kind, time.perf_counter() - start, None, False))
             self.rec.errors.append(f"{kind} {path}: {type(exc).__name__}: {exc}")
             return None
+        finally:
+            self.last_answer_at = time.monotonic()
         problem = None
         if response.status_code != expect:
             problem = f"HTTP {response.status_code} (expected {expect}): {response.text[:300]}"
@@ -259,6 +273,7 @@ class DashboardUser:
         data = self._send("refine", "POST", f"/live/sessions/{self.session_id}/refine", {"seq": seq, "scenario": self.scenario},
                           check=lambda d: _check_refine(d, seq))
         if data is not None:
+            self.rec.refine_parts_ms.append(data.get("timings_ms", {}))
             self.rec.attitude.append((sent, _attitude_figures(data["attitude"]), "refine"))
             self.rec.slow_parts.append({k: data[k] for k in ("deorbit", "lifetime", "authority")})
 
@@ -610,21 +625,35 @@ class MemoryMonitor:
         values = [mb for when, mb in self.series if when <= t]
         return values[-1] if values else float("nan")
 
-    def snapshot(self) -> dict[int, tuple[float, float]]:
-        """(RSS MB, CPU seconds used so far) of each child process now, by pid; the main process under pid 0."""
+    def snapshot(self) -> dict[int, tuple[float, float, float]]:
+        """(RSS MB, CPU seconds used so far, seconds spent runnable but waiting for a CPU so far)
+        of each child process now, by pid; the main process under pid 0."""
         out = {}
         for pid, proc in [(0, self.main), *((kid.pid, kid) for kid in self.main.children(recursive=True))]:
             try:
                 with proc.oneshot():
                     cpu = proc.cpu_times()
-                    out[pid] = (proc.memory_info().rss / 2**20, cpu.user + cpu.system)
+                    out[pid] = (proc.memory_info().rss / 2**20, cpu.user + cpu.system, _runqueue_wait_s(proc.pid))
             except psutil.Error:
                 pass
         return out
 
-    def cpu_seconds(self, pid: int, before: dict, after: dict) -> float:
-        """CPU seconds a process used between two snapshots (from its start if it began later)."""
-        return after.get(pid, (0.0, 0.0))[1] - before.get(pid, (0.0, 0.0))[1]
+    def cpu_seconds(self, pid: int, before: dict, after: dict, column: int = 1) -> float:
+        """CPU seconds a process used between two snapshots (from its start if it began later);
+        column 2: the seconds it waited, runnable, for a CPU."""
+        return after.get(pid, (0.0, 0.0, 0.0))[column] - before.get(pid, (0.0, 0.0, 0.0))[column]
+
+
+def _runqueue_wait_s(pid: int) -> float:
+    """Seconds the threads of ``pid`` have waited on a run queue (Linux schedstat; 0 elsewhere)."""
+    total = 0
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/schedstat") as f:
+                total += int(f.read().split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return total / 1e9
 
 
 # --- phases ------------------------------------------------------------------------------------------
@@ -730,6 +759,7 @@ def run_load_test(clients: int = 20, duration_s: float = 60.0, *, single_duratio
         lap("load")
     lap("server stop")
     report["all_phases"] = latency_table([warm, *single, *loaded])
+    report["refine_parts_ms"] = {phase: _part_percentiles(recs) for phase, recs in (("single", single), ("load", loaded))}
     report["single"] = latency_table(single) if single else None
     report["load"] = latency_table(loaded)
     report["load_wall_s"] = wall_s
@@ -737,18 +767,30 @@ def run_load_test(clients: int = 20, duration_s: float = 60.0, *, single_duratio
     report["rss_mb"] = {"started": rss_started, "before": rss_before, "after": rss_after,
                         "peak": monitor.peak(t_before, t_end), "growth": rss_after - rss_before,
                         "load_quarters": [monitor.at(t_before + q * (t_end - t_before)) for q in (0.25, 0.5, 0.75, 1.0)],
-                        "children_before": sum(mb for pid, (mb, _) in children_before.items() if pid),
-                        "children_after": sum(mb for pid, (mb, _) in children_after.items() if pid)}
+                        "children_before": sum(v[0] for pid, v in children_before.items() if pid),
+                        "children_after": sum(v[0] for pid, v in children_after.items() if pid)}
     report["main_cpu_s_during_load"] = monitor.cpu_seconds(0, children_before, children_after)
+    report["main_cpu_wait_s_during_load"] = monitor.cpu_seconds(0, children_before, children_after, column=2)
     report["children"] = _children_summary(monitor, children_before, children_after)
     errors = [e for rec in [warm, *single, *loaded] for e in rec.errors]
     checked = verify([warm, *single, *loaded], max_closed_loop=max_closed_loop)
     report["verified"] = checked["counts"]
     report["errors"] = errors + checked["errors"] + ([] if in_time else ["some clients did not end within the hard time limit"])
     report["unfinished_studies"] = sum(rec.unfinished_studies for rec in loaded)
+    report["connection_resets"] = [r for rec in [warm, *single, *loaded] for r in rec.resets]
     lap("verification")
     report["phase_s"] = phases
     return report
+
+
+def _part_percentiles(recorders: list[Recorder]) -> dict[str, list[float]]:
+    """[p50, p95] of the server's time per refine part (ms), over the refines of ``recorders``."""
+    parts: dict[str, list[float]] = defaultdict(list)
+    for rec in recorders:
+        for timings in rec.refine_parts_ms:
+            for part, ms in timings.items():
+                parts[part].append(ms)
+    return {part: [float(np.percentile(v, 50)), float(np.percentile(v, 95))] for part, v in parts.items()}
 
 
 def _children_summary(monitor: MemoryMonitor, before: dict, after: dict) -> list[dict]:
@@ -763,13 +805,15 @@ def _children_summary(monitor: MemoryMonitor, before: dict, after: dict) -> list
         if e["role"] == "spawned worker":  # told apart by the nice level their initializer set
             e["role"] = by_nice.get(e["nice"], "spawned worker")
         r = roles.setdefault(e["role"], {"role": e["role"], "processes": 0, "peak_mb": 0.0, "nice": set(),
-                                         "before_mb": 0.0, "after_mb": 0.0, "lived_through": 0, "cpu_s_during_load": 0.0})
+                                         "before_mb": 0.0, "after_mb": 0.0, "lived_through": 0, "cpu_s_during_load": 0.0,
+                                         "cpu_wait_s_during_load": 0.0})
         r["processes"] += 1
         r["peak_mb"] = max(r["peak_mb"], e["peak_mb"])
         if e["nice"] is not None:
             r["nice"].add(e["nice"])
         if pid in after:
             r["cpu_s_during_load"] += monitor.cpu_seconds(pid, before, after)
+            r["cpu_wait_s_during_load"] += monitor.cpu_seconds(pid, before, after, column=2)
         if pid in before and pid in after:
             r["lived_through"] += 1
             r["before_mb"] += before[pid][0]
@@ -816,12 +860,18 @@ def print_report(report: dict) -> bool:
         lived = (f", {r['lived_through']} alive throughout: {r['before_mb']:.1f} -> {r['after_mb']:.1f} MB"
                  if r["lived_through"] else "")
         print(f"  {r['role']:<17} {r['processes']:>3} process(es), peak {r['peak_mb']:.1f} MB each at most, nice {r['nice']}{lived};"
-              f" {r['cpu_s_during_load']:.1f} CPU-s during the load")
-    print(f"main process: {report['main_cpu_s_during_load']:.1f} CPU-s during the load ({report['load_wall_s']:.1f} s);"
+              f" {r['cpu_s_during_load']:.1f} CPU-s during the load, {r['cpu_wait_s_during_load']:.1f} s waiting for a CPU")
+    print(f"main process: {report['main_cpu_s_during_load']:.1f} CPU-s during the load ({report['load_wall_s']:.1f} s),"
+          f" {report['main_cpu_wait_s_during_load']:.1f} s waiting for a CPU (all threads);"
           f" the clients (this process): {report['client_cpu_s_during_load']:.1f} CPU-s")
     print("verified: " + ", ".join(f"{k} {v}" for k, v in report["verified"].items()))
     n_requests = sum(row["n"] for kind, row in load.items() if kind != "study_turnaround")
     print(f"requests under load: {n_requests} in {report['load_wall_s']:.1f} s; unfinished studies {report['unfinished_studies']}")
+    for phase, parts in report["refine_parts_ms"].items():
+        print(f"refine parts, server ms p50/p95 ({phase}): " + ", ".join(f"{k} {v[0]:.0f}/{v[1]:.0f}" for k, v in parts.items()))
+    resets = report["connection_resets"]
+    print(f"kept-alive connections reset as a request went out, sent again (as a browser does): {len(resets)}"
+          + (f"; idle before: {', '.join(f'{idle:.2f} s' for _, idle, _ in resets)}" if resets else ""))
     print("phases (s): " + ", ".join(f"{k} {v:g}" for k, v in report["phase_s"].items()))
     errors = report["errors"]
     print(f"errors: {len(errors)}" + "".join(f"\n  {e}" for e in errors[:20]))

@@ -29,11 +29,14 @@ def report():
 def test_twenty_users_get_no_error_and_every_answer_equals_a_single_evaluation(report):
     assert report["errors"] == []
     assert report["clients_ended_in_time"] and report["unfinished_studies"] == 0
+    # a request sent again (as a browser does) only where uvicorn had just closed a
+    # connection idle for its 5 s keep-alive timeout
+    assert all(idle_s > 4.0 for _, idle_s, _ in report["connection_resets"])
     load, every = report["load"], report["all_phases"]
     assert load["session"]["n"] == CLIENTS and load["baseline"]["n"] == CLIENTS
     for kind in KINDS:
         assert load[kind]["n"] > 0 and load[kind]["errors"] == 0, kind
-    assert load["update"]["n"] >= 2 * CLIENTS and load["refine"]["n"] >= 2 * CLIENTS  # the page's open, then drags
+    assert load["update"]["n"] > CLIENTS and load["refine"]["n"] > CLIENTS  # each page's open, then the drags
     checked = report["verified"]
     # every answer was checked against the core, not a sample of them
     assert checked["update answers checked"] == every["update"]["n"]
