@@ -545,7 +545,9 @@
     if (session.viewer_port) {
       const host = location.hostname;
       const ws = `ws://${host}:${session.viewer_port}${session.viewer_path}`;
-      $("#viewer").src = `http://${host}:${session.viewer_port}/?websocket=${encodeURIComponent(ws)}`;
+      const src = `http://${host}:${session.viewer_port}/?websocket=${encodeURIComponent(ws)}`;
+      $("#viewer").src = src;
+      watchViewer(src);
     } else {
       $("#viewer-pane").textContent = "No 3D viewer on this server.";
     }
@@ -554,6 +556,33 @@
     if (!ok) await applyScenario(structuredClone(baseline), VIEW_DEFAULT);
     document.body.dataset.ready = "1";
     requestAnimationFrame(tick);
+  }
+
+  // viser's client retries a dropped websocket only while its iframe has the focus, so a user
+  // busy with the controls would keep a dead view: once the server has seen this tab's viewer,
+  // two checks in a row without it reload the iframe (same session, so the same scene).
+  const VIEWER_CHECK_MS = 3000;
+  const VIEWER_MISSES = 2;
+  const VIEWER_GRACE_CHECKS = 5; // a reloaded viewer takes a few seconds to connect
+  function watchViewer(src) {
+    let seen = false;
+    let missed = 0;
+    setInterval(async () => {
+      if (document.hidden) return;
+      try {
+        const r = await fetch(`/live/sessions/${session.session_id}`);
+        if (!r.ok) return;
+        const status = await r.json();
+        if (status.viewers > 0) { seen = true; missed = 0; return; }
+        if (seen && ++missed >= VIEWER_MISSES) {
+          missed = -VIEWER_GRACE_CHECKS;
+          document.body.dataset.viewerReloads = String(Number(document.body.dataset.viewerReloads || 0) + 1);
+          $("#viewer").src = src;
+        }
+      } catch (e) {
+        // The server is away: the next control change reports it in the status line.
+      }
+    }, VIEWER_CHECK_MS);
   }
 
   window.idsice = { state: () => structuredClone(state), plotCSV, shareURL, seq: () => seq, scenarioSeq: () => scenarioSeq };

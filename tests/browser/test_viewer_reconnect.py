@@ -7,8 +7,9 @@ larger sails), then its viewer loses the connection in two ways:
    module Web Worker of the viewer iframe; an init script wraps the iframe's ``Worker`` so
    that the worker records its WebSocket objects, and the test closes them. viser's client
    retries only while its iframe has the focus (``document.hasFocus()`` in
-   WebsocketInterface.tsx), so after a short wait the test clicks into the view, as a user
-   would, and the client reconnects by itself to the same ``/session/<id>`` URL;
+   WebsocketInterface.tsx), so the dashboard watches its viewer (``/live/sessions/{id}``) and
+   reloads the iframe when the server has lost it for two checks; nobody clicks, and the new
+   client connects to the same ``/session/<id>`` URL;
 2. the viewer iframe is reloaded (a new viser client, a new connection).
 
 Each time the server must report one viewer of that session again with the same caption
@@ -54,8 +55,6 @@ RECORD_WORKER_SOCKETS = """
   };
 })();
 """
-#: How long the dropped viewer is given to reconnect without focus, s (viser 1.1.1 does not).
-UNFOCUSED_WAIT_S = 2.0
 #: Share of pixels with no match within REACH_PX in the other picture: the same scene (the
 #: redrawn canvas puts some edges a pixel or two off), and a different one.
 SAME_PICTURE = 0.01
@@ -131,12 +130,11 @@ def test_the_3d_view_gets_its_scene_back_after_the_connection_drops(new_browser,
     while _viewers(dash) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _viewers(dash) == 0  # the server saw the viewer go
-    time.sleep(UNFOCUSED_WAIT_S)
-    figures["viewers_after_unfocused_wait"] = _viewers(dash)
-    clicked = time.monotonic()
-    dash.page.locator("#viewer").click(position={"x": 8, "y": 8})  # the user clicks into the view
+    dropped = time.monotonic()
+    # Nobody clicks into the view: the dashboard's watchdog reloads the iframe by itself.
     status = _wait_one_viewer(dash)
-    figures["reconnect_after_click_s"] = time.monotonic() - clicked
+    figures["reconnect_unfocused_s"] = time.monotonic() - dropped
+    assert dash.page.evaluate("document.body.dataset.viewerReloads") == "1"
     assert _socket_worker(dash)[1] == websocket_url  # the same session
     assert status["viewers"] == 1 and status["viewer_captions"] == caption
     after = dash.stable_viewer_pixels()
