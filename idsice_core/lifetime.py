@@ -417,7 +417,9 @@ def estimate_lifetime(case: DeorbitCase, *, max_duration_s: float | None = None,
         t_hand, y_hand = solver.t, solver.y.copy()
 
     elements = _osculating_elements(y_hand, case.include_j2) if t_hand > 0.0 else case.elements
-    if elements.perigee_alt_m <= case.end_alt_m:  # already at the end altitude
+    # the averaged perigee already at the end altitude; at t = 0 Cowell starts from the case's own
+    # state, which is above the end altitude unless the run starts at a perigee on it
+    if t_hand > 0.0 and elements.perigee_alt_m <= case.end_alt_m:
         return _finish(ts, ys, t_hand, horizon, "orbit-averaged", None, t_hand)
     final = replace(
         case,

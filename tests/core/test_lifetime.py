@@ -142,3 +142,16 @@ def test_lifetime_without_j2_uses_the_osculating_elements():
     life = estimate_lifetime(case)
     ref = orbit.propagate_deorbit(replace(case, max_duration_s=40 * DAY))
     assert life.days * DAY == pytest.approx(ref.reentry_s, rel=0.05)
+
+
+@pytest.mark.parametrize("true_anomaly_deg", [0.0, 90.0, 180.0])
+def test_a_perigee_on_the_end_altitude_is_flown_by_cowell(true_anomaly_deg):
+    # Regression (found by tests/core/test_properties.py): a perigee exactly at the end altitude
+    # (which the scenario allows) gave a lifetime of 0 days, wherever the run started, while
+    # the de-orbit reaches the end altitude at a later perigee pass.
+    el = OrbitElements(150e3, 600e3, math.radians(9.0), true_anomaly_rad=math.radians(true_anomaly_deg))
+    case = DeorbitCase(el, 2.0, 0.01, cd=2.2, end_alt_m=150e3)
+    life = estimate_lifetime(case)
+    reference = orbit.propagate_deorbit(case).reentry_s
+    assert life.method == "Cowell" and 0.5 * 3600 < reference < 2 * 3600
+    assert life.days * DAY == pytest.approx(reference, rel=1e-12)
