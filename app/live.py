@@ -195,13 +195,16 @@ class ResultCache:
 
     Results are immutable JSON dicts of pure core functions, so every tab that shows the
     same inputs (the baseline, typically) reuses one computation. A key being computed by
-    one request is waited for, not computed twice.
+    one request is waited for, not computed twice. Each part keeps its own
+    ``max_entries_per_part`` most recent results: the cheap linear responses of many tabs'
+    sliders (dozens a second under load) do not push out the costly ones (Fig. 14, the
+    de-orbit track), which a single shared LRU of 128 did.
     """
 
-    def __init__(self, max_entries: int = 128) -> None:
-        self._max = max_entries
+    def __init__(self, max_entries_per_part: int = 32) -> None:
+        self._max = max_entries_per_part
         self._lock = threading.Lock()
-        self._results: OrderedDict[tuple[str, str], dict] = OrderedDict()
+        self._results: dict[str, OrderedDict[str, dict]] = {}
         self._running: dict[tuple[str, str], threading.Event] = {}
 
     def get(self, part: str, key: str, compute) -> tuple[dict, bool]:
@@ -209,9 +212,10 @@ class ResultCache:
         item = (part, key)
         while True:
             with self._lock:
-                if item in self._results:
-                    self._results.move_to_end(item)
-                    return self._results[item], True
+                known = self._results.setdefault(part, OrderedDict())
+                if key in known:
+                    known.move_to_end(key)
+                    return known[key], True
                 running = self._running.get(item)
                 if running is None:
                     running = self._running[item] = threading.Event()
@@ -220,9 +224,9 @@ class ResultCache:
         try:
             result = compute()
             with self._lock:
-                self._results[item] = result
-                while len(self._results) > self._max:
-                    self._results.popitem(last=False)
+                known[key] = result
+                while len(known) > self._max:
+                    known.popitem(last=False)
             return result, False
         finally:
             with self._lock:

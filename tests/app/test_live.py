@@ -1,4 +1,5 @@
-"""The live routes' refine worker process (app.live.RefineWorker) ends with its server.
+"""The live routes under many tabs: the refine worker process (app.live.RefineWorker) ends
+with its server, and the result cache keeps the costly parts however many slider results come.
 
 A real ``idsice serve`` subprocess, stopped as a user stops it; psutil watches its children.
 """
@@ -11,7 +12,7 @@ import time
 import psutil
 import pytest
 
-from app.live import REFINE_NICE
+from app.live import REFINE_NICE, ResultCache
 from bench.bench_load import running_server
 
 
@@ -41,3 +42,21 @@ def test_stopping_the_server_ends_its_refine_worker_and_leaves_no_process_behind
         # must notice by itself that its parent is gone
         _, alive = psutil.wait_procs(children, timeout=20)
         assert [p.pid for p in alive] == []
+
+
+def test_a_flood_of_slider_results_does_not_push_a_costly_part_out_of_the_cache():
+    cache = ResultCache(max_entries_per_part=8)
+    computed = []
+
+    def compute(part, key):
+        computed.append((part, key))
+        return {"part": part, "key": key}
+
+    cache.get("authority", "baseline", lambda: compute("authority", "baseline"))
+    for q in range(200):  # 20 tabs dragging LQR sliders: a new linear response each
+        cache.get("attitude_linear", f"q={q}", lambda q=q: compute("attitude_linear", f"q={q}"))
+    result, reused = cache.get("authority", "baseline", lambda: compute("authority", "baseline"))
+    assert reused and result == {"part": "authority", "key": "baseline"}
+    assert computed.count(("authority", "baseline")) == 1 and len(computed) == 201
+    # each part stays bounded: the 8 newest slider results are kept, older ones are computed again
+    assert [cache.get("attitude_linear", f"q={q}", lambda: {})[1] for q in (192, 199, 191)] == [True, True, False]
