@@ -1,19 +1,26 @@
 """Property tests of the core at scale (issue 8, item 2): finiteness, symmetries, motor energy.
 
 One knob scales every test: the environment variable ``IDSICE_PROPERTY_SCALE`` (default 1,
-the CI scale) multiplies the example counts; ``bench/bench_properties.py`` runs this file at
+the CI scale) multiplies the example counts; ``bench/bench_properties.py`` runs each test at
 the full scale (1000 or more examples on every invariant) and prints the counts and times.
 Hypothesis runs without its example database (``database=None``) and with fresh random
 draws (``derandomize=False``): a failure prints the seed to reproduce it with
-``pytest --hypothesis-seed=<seed>``.
+``pytest --hypothesis-seed=<seed>``. The re-entry-time property (d) is in
+test_properties_orbit.py.
 
 Scenarios are drawn by walking the pydantic model of ``idsice-scenario/1``
 (:class:`idsice_core.scenario.Scenario`): every field's strategy comes from its type and its
 bounds (``ge``/``gt``/``le``/``lt``/``multiple_of``/``max_length``), so the draws follow the
 schema when it changes. Every field may be omitted (its baseline default) or drawn anywhere
 in its range, bounds included. The cross-field rules (validators) are left to pydantic: a
-draw they reject must be a ``ValidationError`` that names its fields; the rest must
-evaluate to finite results.
+draw they reject must be a ``ValidationError`` that names its fields; the rest must evaluate
+to finite results (None only where the API documents null), or fail with one of the
+DOCUMENTED_FAILURES, the models' own limits, each an IdsiceError naming its field.
+
+The symmetries (b) are those of the square frame in its three body planes, the sail order,
+the thin sail's two normals and the mirrored attitude (loads, gravity gradient, LQR gain);
+(c) is the motor energy of any angle history and of the closed loop's own. What these tests
+found in the core is fixed with a regression test in the module's own test file.
 """
 
 from __future__ import annotations
