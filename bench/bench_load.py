@@ -530,6 +530,9 @@ def running_server(timeout_s: float = 120.0):
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port), "--viewer-port", str(viewer_port)],
         cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT,
+        # its own session, as when started from a terminal: with the kernel's autogroup
+        # scheduling the server then shares the CPU with the clients (the "browsers") as a peer
+        start_new_session=True,
     )
     url = f"http://127.0.0.1:{port}"
     try:
