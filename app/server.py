@@ -39,6 +39,8 @@ from app.settings import Settings  # noqa: E402
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 
 EXIT_OK, EXIT_FAILURE = 0, 1
+#: How long an idle HTTP connection is kept open, s.
+KEEP_ALIVE_S = 75
 
 
 def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
@@ -153,7 +155,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *,
     threading.Thread(target=live.worker.start, name="idsice-refine-warm-up", daemon=True).start()
     try:
         print(f"IDSICE dashboard: http://{host}:{port}/   API: http://{host}:{port}/api/v1   3D viewer: port {hub.port}", flush=True)
-        config = uvicorn.Config(app, host=host, port=port, log_level="warning")
+        # Browsers keep connections open between slider moves; uvicorn's 5 s default closed
+        # them just as a request went out (bench/bench_load.py saw it under load).
+        config = uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_keep_alive=KEEP_ALIVE_S)
         server = uvicorn.Server(config)
         server.run()
         return EXIT_OK if server.started else EXIT_FAILURE
