@@ -56,7 +56,8 @@ TABLE1_INITIAL_RATES_RAD_S = np.radians([0.001, 0.001, 0.001])
 #: Settling band, a fraction of the largest initial |Euler angle|.
 SETTLING_FRACTION = 0.01
 #: Largest turn of the body in one rigid-body (midpoint) step, rad: a control period in which
-#: it turns further is split into equal substeps (the torque held). The explicit midpoint rule
+#: it turns further (its rate, and the spin-up by the held torque and the gravity gradient) is
+#: split into equal substeps. The explicit midpoint rule
 #: is accurate for small turns per step and diverges for turns of order 1 rad (a 155 s control
 #: period on Table 1 gave NaN).
 MAX_TURN_PER_STEP_RAD = 0.02
@@ -304,6 +305,8 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     duration, period, steps = _check_timing(case.duration_s, case.control_period_s)
     w0 = case.orbital_rate_rad_s
     jx, jy, jz = (float(v) for v in check_inertia(case.inertia_kgm2))
+    j_min = min(jx, jy, jz)
+    spin_gg = 3.0 * w0 * w0 * (max(jx, jy, jz) - j_min) / j_min  # bound of the gravity gradient's |J^-1 M_g|, Eq. (23)
     gg = _gg_coefficients(gravity_gradient_tensor(case.inertia_kgm2, case.orbit_radius_m))
     gains = _gain_rows(case, steps, period)
     linear = linear_response(case.inertia_kgm2, w0, case.initial_euler_rad, case.initial_rates_rad_s,
@@ -369,7 +372,10 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
         d_hist.append(deltas)
         if k < steps:
             torque = loads.torque_Nm.tolist()
-            turn = math.sqrt(wx * wx + wy * wy + wz * wz) * period
+            # the turn in this period: the rate now, plus what the held torque and the gravity
+            # gradient (at most spin_gg) add to it
+            spin = math.sqrt(torque[0] ** 2 + torque[1] ** 2 + torque[2] ** 2) / j_min + spin_gg
+            turn = math.sqrt(wx * wx + wy * wy + wz * wz) * period + 0.5 * spin * period * period
             parts = 1 if turn <= MAX_TURN_PER_STEP_RAD else math.ceil(min(turn / MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN + 1.0))
             substeps += parts
             if substeps > MAX_SUBSTEPS_PER_RUN:

@@ -15,7 +15,7 @@ from idsice_core import attitude as at
 from idsice_core import dynamics as dy
 from idsice_core.aero import FlowCondition
 from idsice_core.allocation import StuckElement
-from idsice_core.errors import ConfigurationError, ControlDesignError, IdsiceError
+from idsice_core.errors import ConfigurationError, ControlDesignError, IdsiceError, NumericalError
 from idsice_core.frames import euler_from_dcm, flow_direction_body
 from idsice_core.lqr import LqrWeights, lqr_infinite
 from idsice_core.loads import sail_loads
@@ -226,6 +226,20 @@ def test_long_control_periods_are_integrated_in_substeps(monkeypatch):
     fine = at.simulate_attitude(kept)
     assert coarse.settle_s == fine.settle_s is not None
     assert np.abs(coarse.series.euler_rad - fine.series.euler_rad).max() <= 2e-3 * np.abs(fine.series.euler_rad).max()
+
+
+def test_a_spin_up_by_the_held_torque_is_counted_in_the_substeps():
+    # Regression (found by tests/core/test_properties.py): at 157 km the saturated sails hold
+    # ~1 N m on the Table 1 inertia for a 440 s period; counting the substeps from the rate at
+    # the period's start alone (1e-3 rad/s) left ~10^5 rad per substep, and the state became NaN.
+    from idsice_core.environment import flow_condition
+
+    case = at.table1_case(altitude_m=157.7e3, flow=flow_condition(157.7e3), control_period_s=440.0, duration_s=19999.0,
+                          weights=LqrWeights(q_angle=2.6e11, q_rate=2.6e11, r=92.0), horizon="finite",
+                          initial_euler_rad=np.zeros(3))
+    with pytest.raises(NumericalError, match="the loop has lost the attitude") as info:
+        at.simulate_attitude(case)
+    assert info.value.parameter == "control_period_s" and "turns by" in str(info.value)
 
 def test_reproduction_rows_keys():
     rows = at.reproduction_rows()
