@@ -21,6 +21,7 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -64,7 +65,13 @@ def run_one(node: str, scale: float, timeout_s: float) -> dict:
     call = re.search(r"([\d.]+)s call\s+" + re.escape(node), out)
     events = {m.group(2): float(m.group(1)) for m in re.finditer(r"\* ([\d.]+)%, (.+)", out)}
     outcome = "passed" if re.search(r"\b1 passed\b", out) else ("TIMEOUT" if "TIMEOUT" in out else "FAILED")
-    errors = [line for line in out.splitlines() if line.startswith("E   ")][:8]
+    errors = [line.strip() for line in out.splitlines()
+              if line.startswith("E   ") and ("Error" in line or "scenario:" in line)][:6]
+    errors += [line.strip() for line in out.splitlines() if "--hypothesis-seed" in line or "@seed(" in line][:1]
+    if outcome != "passed":
+        log = Path(tempfile.gettempdir()) / f"bench_properties_{node.split('::')[1]}.log"
+        log.write_text(out)
+        errors.append(f"full output: {log}")
     return {
         "examples": int(generate.group(2)) + int(generate.group(3)) if generate else None,
         "failing": int(generate.group(3)) if generate else None,

@@ -280,10 +280,14 @@ def evaluate_part(part: str, scenario: Scenario) -> dict | None:
         result = ev.PART_FUNCTIONS[part](scenario)
     except IdsiceError as exc:
         label = documented_failure(exc)
-        assert label is not None, f"{part} of a valid scenario failed: {type(exc).__name__} at {exc.parameter!r}: {exc}"
+        assert label is not None, (f"{part} of a valid scenario failed: {type(exc).__name__} at {exc.parameter!r}: {exc}\n"
+                                   f"scenario: {scenario.to_json(indent=None)}")
         event(f"{part}: documented failure, {label}")
         return None
-    assert_finite_result(part, result)
+    try:
+        assert_finite_result(part, result)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}\nscenario: {scenario.to_json(indent=None)}") from None
     event(f"{part}: finite results")
     return result
 
