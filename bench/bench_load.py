@@ -56,7 +56,7 @@ import httpx  # noqa: E402
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
 
-from tests.browser.harness import free_port, wait_http  # noqa: E402
+from tests.browser.harness import free_port, stop_process, wait_http  # noqa: E402
 
 # --- the user's pace (static/dashboard.js, static/study.js) ---------------------------------
 #: Slider input events while dragging (a browser fires ``input`` about once per frame).
@@ -539,12 +539,7 @@ def running_server(timeout_s: float = 120.0):
         wait_http(url + "/api/v1/health", proc, timeout_s)
         yield Server(url, proc, directory)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc, 20.0)
         log.close()
         shutil.rmtree(directory, ignore_errors=True)
 

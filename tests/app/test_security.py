@@ -35,7 +35,7 @@ from app.store import ScenarioIdError, ScenarioStore
 from app.viewer.hub import session_of
 from idsice_core.scenario import baseline_scenario
 
-from tests.browser.harness import REPO, free_port, wait_http
+from tests.browser.harness import REPO, free_port, stop_process, wait_http
 
 pytestmark = pytest.mark.slow
 
@@ -78,15 +78,6 @@ def _start(audit_dir: Path, log: Path, *extra: str, host_flag: list[str] | None 
     return proc, port, viewer_port
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-
-
 @pytest.fixture(scope="module")
 def server():
     """The real server on its default host, with the network audit hook in every process."""
@@ -99,7 +90,7 @@ def server():
         yield {"proc": proc, "port": port, "viewer_port": viewer_port, "log": log, "root": root,
                "url": f"http://127.0.0.1:{port}"}
     finally:
-        _stop(proc)
+        stop_process(proc)
         shutil.rmtree(root, ignore_errors=True)
 
 
@@ -157,7 +148,7 @@ def test_host_flag_exposes_both_servers(tmp_path):
         status, _, _ = _request(port, "GET", "/api/v1/health", headers={"Host": f"lab-machine:{port}"})
         assert status == 200
     finally:
-        _stop(proc)
+        stop_process(proc)
 
 
 # --- request guard over real HTTP ---------------------------------------------------------------

@@ -46,6 +46,16 @@ def wait_http(url: str, proc: subprocess.Popen, timeout_s: float = 60.0) -> None
     raise RuntimeError(f"the server did not answer {url} within {timeout_s} s")
 
 
+def stop_process(proc: subprocess.Popen, timeout_s: float = 15.0) -> None:
+    """SIGTERM ``proc``, then SIGKILL it if it has not exited within ``timeout_s``."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 @contextmanager
 def running_server(*, stdout=subprocess.DEVNULL, timeout_s: float = 60.0):
     """``python -m app.server`` (the code of ``idsice serve``) on free loopback ports, with its
@@ -63,11 +73,7 @@ def running_server(*, stdout=subprocess.DEVNULL, timeout_s: float = 60.0):
         wait_http(url + "/api/v1/health", proc, timeout_s)
         yield url
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_process(proc, 10.0)
         shutil.rmtree(store, ignore_errors=True)
 
 
