@@ -106,12 +106,24 @@ def assert_not_increasing(areas, times, rtol):
         assert larger <= smaller * (1.0 + rtol), f"area {areas[k]:.6g} -> {areas[k + 1]:.6g} m^2: re-entry {smaller:.9g} -> {larger:.9g} s"
 
 
-fractions = st.lists(st.floats(1e-6, 1.0), min_size=2, max_size=5, unique=True)
+def area_fractions(most: int) -> st.SearchStrategy:
+    """2..most strictly decreasing fractions of the regime's largest area: the largest in
+    [1e-6, 1], each next one 1e-3 to 1 times the one before (no duplicates to filter out)."""
+    def chain(draws):
+        first, factors = draws
+        out = [first]
+        for f in factors:
+            out.append(out[-1] * f)
+        return out
+
+    return st.tuples(st.floats(1e-6, 1.0), st.lists(st.floats(1e-3, 1.0, exclude_max=True), min_size=1, max_size=most - 1)).map(chain)
+
+
 
 
 @pytest.mark.slow
 @property_settings(50)
-@given(data=orbit_scenarios(), fractions=fractions)
+@given(data=orbit_scenarios(), fractions=area_fractions(5))
 def test_cowell_reentry_time_does_not_increase_with_the_area(data, fractions):
     scenario = validated(data)
     if scenario is None:
@@ -123,15 +135,16 @@ def test_cowell_reentry_time_does_not_increase_with_the_area(data, fractions):
     kept = [(run.area_m2, res.reentry_s) for run, res in zip(runs, results) if res.status != "failed"]
     for run, res in zip(runs, results):
         if res.status == "failed":
-            event("a run failed as documented")
-            assert documented_failure(NumericalError(res.message, parameter="deorbit")), res.message
+            label = documented_failure(NumericalError(res.message, parameter="deorbit"))
+            assert label, res.message
+            event(f"a run failed as documented: {label}")
     event(f"re-entered within 2 days: {sum(t is not None for _, t in kept)} of {len(kept)} areas")
     assert_not_increasing([a for a, _ in kept], [t for _, t in kept], COWELL_RTOL)
 
 
 @pytest.mark.slow
 @property_settings(12)
-@given(data=orbit_scenarios(), fractions=st.lists(st.floats(1e-6, 1.0), min_size=2, max_size=3, unique=True))
+@given(data=orbit_scenarios(), fractions=area_fractions(3))
 def test_lifetime_does_not_increase_with_the_area(data, fractions):
     scenario = validated(data)
     if scenario is None:
@@ -145,8 +158,9 @@ def test_lifetime_does_not_increase_with_the_area(data, fractions):
             days.append(estimate_lifetime(run).days)
         except IdsiceError as exc:
             exc.parameter = "deorbit"  # as evaluate_lifetime labels it
-            assert documented_failure(exc), f"{type(exc).__name__}: {exc}"
-            event("a lifetime failed as documented")
+            label = documented_failure(exc)
+            assert label, f"{type(exc).__name__}: {exc}"
+            event(f"a lifetime failed as documented: {label}")
             return
     event(f"re-entered within 100 years: {sum(d is not None for d in days)} of {len(days)} areas")
     longest = max((d for d in days if d is not None), default=math.inf)
