@@ -286,6 +286,11 @@
     // the line of the limit the verdict names, in red
     metric("frame_wall_stress").classList.toggle("bad", val(r, "sizing.frame.verdict") === "burst at the hot case");
     metric("frame_moment").classList.toggle("bad", val(r, "sizing.frame.verdict") === "wrinkles at the cold case");
+    // the film the wall thickness sets, against the budget's pinned frame mass m4
+    show("frame_film", "sizing.frame.film_mass_kg",
+      `${fmt(val(r, "sizing.frame.film_mass_kg"), 3)} / ${fmt(val(r, "sizing.frame.frame_mass_kg"), 3)} kg` +
+      (val(r, "sizing.frame.film_within_frame_mass") ? "" : ": over the budget, raise spacecraft.frame_mass_kg"));
+    metric("frame_film").classList.toggle("bad", !val(r, "sizing.frame.film_within_frame_mass"));
     renderFrameLeak({ refined: false });
     // The paper's own check, Eqs. (34)-(37), at frame.gas_temperature_K.
     badge("frame_paper_status", val(r, "sizing.frame.paper_ok"));

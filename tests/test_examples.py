@@ -34,6 +34,7 @@ def test_scenario_examples_evaluate(name):
     deorbit = ev.evaluate_deorbit(scenario)
     assert sizing.total_mass_kg > 1.0 and deorbit.reentered and deorbit.reentry_date is not None
     assert sizing.frame.verdict == "ok", sizing.frame.reason  # each example is a design that holds
+    assert sizing.frame.film_within_frame_mass, (sizing.frame.film_mass_kg, sizing.frame.frame_mass_kg)
     if name == "bigger-sail.json":
         assert sizing.sail_area_m2 == pytest.approx(128.0) and deorbit.space_weather.source == "celestrak"
         assert sizing.inertia_used_kgm2 == sizing.inertia_geometry_kgm2  # no Table 1 override

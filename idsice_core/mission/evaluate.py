@@ -428,6 +428,7 @@ def frame_check_results(scenario: Scenario, config: Configuration, pressure_Pa: 
     with _at("frame"):
         check = inflatable_frame.frame_check(config, material, scenario.frame.gas_moles, pressure_Pa)
         limits = inflatable_frame.frame_limits(config, material, scenario.frame.gas_moles, pressure_Pa, leak_rate)
+        film = inflatable_frame.film_mass_kg(config, material)
     return {
         "gas_moles": check.gas_moles, "min_moles": check.min_moles, "min_moles_deflection": check.min_moles_deflection,
         "min_moles_stress": check.min_moles_stress, "governing": check.governing, "deflection_m": check.deflection_m,
@@ -442,6 +443,7 @@ def frame_check_results(scenario: Scenario, config: Configuration, pressure_Pa: 
         "collapse_moment_Nm": limits.collapse_moment_Nm, "wrinkling_pressure_Pa": limits.wrinkling_pressure_Pa,
         "burst_pressure_Pa": limits.burst_pressure_Pa,
         "leak_time_days": None if limits.leak_time_s is None else limits.leak_time_s / SECONDS_PER_DAY,
+        "film_mass_kg": film, "frame_mass_kg": config.frame_mass_kg, "film_within_frame_mass": film <= config.frame_mass_kg,
         "load_N_m": check.load_N_m, "span_m": check.span_m, "design_pressure_Pa": pressure_Pa,
         "load_altitude_km": load_altitude_m / 1e3,
     }

@@ -134,6 +134,12 @@ class FrameCheckResults(Result):
     leak_time_days: float | None = value(
         "days", "time until the leak (frame.leak_rate_mol_per_day) brings the gas below the window's least (0: below it "
                 "already; null: no leak). Compare it with the mission's life (lifetime.days)", "beyond the paper")
+    film_mass_kg: float = value("kg", "mass of the tube's wall film, rho pi ((r + d)^2 - r^2) x 2 (l + a + n w), against "
+                                      "frame_mass_kg", "beyond the paper")
+    frame_mass_kg: float = value("kg", "the frame's mass m4 in the mass budget (spacecraft.frame_mass_kg, an input: the film "
+                                       "does not change it)", "section 3.1")
+    film_within_frame_mass: bool = value("-", "the film fits in the frame's mass budget: film_mass_kg <= frame_mass_kg (not part "
+                                              "of ok, which is the structure's verdict)", "beyond the paper")
     load_N_m: float = value("N/m", "uniform load q on a frame member, pn l / 2", "section 5.1")
     span_m: float = value("m", "span of a horizontal member, a + n w", "section 5.1")
     design_pressure_Pa: float = value("Pa", "normal pressure pn on the face-on sails of the load case", "Eq. (28)")

@@ -419,6 +419,9 @@ class FrameSpec(_Section):
     wall_thickness_m: Number = Field(_FRAME.wall_thickness_m, gt=1e-7, le=0.1, description="wall thickness d, m")
     wall_modulus_Pa: Number = Field(_FRAME.wall_modulus_Pa, gt=1e3, le=1e12, description="wall Young's modulus E2, Pa")
     allowable_stress_Pa: Number = Field(_FRAME.allowable_stress_Pa, gt=1e3, le=1e11, description="allowable stress [sigma], Pa")
+    wall_density_kg_m3: Number = Field(_FRAME.wall_density_kg_m3, gt=1.0, le=25000.0,
+                                       description="density of the wall film, kg/m^3 (Kapton HN: 1420): the film's mass against "
+                                                   "spacecraft.frame_mass_kg")
     deflection_ratio: Number = Field(_FRAME.deflection_ratio, gt=1e-6, le=1.0, description="allowable deflection / span, epsilon")
     gas_gamma: Number = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
     gas_temperature_K: Number = Field(_FRAME.gas_temperature_K, gt=1.0, le=1000.0,

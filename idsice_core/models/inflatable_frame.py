@@ -43,6 +43,8 @@ Defaults (the paper gives no material data):
   window). 50 um opens the window 0.0275-2.93 mol for the paper's baseline (docs/frame.md);
   the film of the tube, 2 pi r d rho x perimeter = 0.36 kg at 1420 kg/m^3, stays within the
   paper's frame mass m4 = 0.57 kg;
+- film density 1420 kg/m^3 (Kapton HN datasheet, H-38492): the film's mass,
+  :func:`film_mass_kg`, set against the frame mass m4 of the mass budget;
 - tube inner radius 25 mm (a 5 cm boom, the scale of CubeSat inflatable booms);
 - allowable deflection ratio epsilon = 1/200 of the span, a usual serviceability limit;
 - gas: nitrogen, gamma = 1.4, at 293.15 K for the paper's model; 1 mol (DEFAULT_GAS_MOLES);
@@ -95,6 +97,7 @@ class FrameMaterial:
     gas_gamma: float = 1.4
     gas_temperature_K: float = 293.15
     gas_temperature_range_K: tuple[float, float] = DEFAULT_GAS_TEMPERATURE_RANGE_K
+    wall_density_kg_m3: float = 1420.0
 
     def __post_init__(self) -> None:
         check_range("tube_inner_radius_m", self.tube_inner_radius_m, 0.0, 1.0, low_inclusive=False, unit="m", error=ConfigurationError)
@@ -102,6 +105,8 @@ class FrameMaterial:
         check_positive("wall_modulus_Pa", self.wall_modulus_Pa, unit="Pa", error=ConfigurationError)
         check_positive("allowable_stress_Pa", self.allowable_stress_Pa, unit="Pa", error=ConfigurationError)
         check_range("deflection_ratio", self.deflection_ratio, 0.0, 1.0, low_inclusive=False, error=ConfigurationError)
+        check_range("wall_density_kg_m3", self.wall_density_kg_m3, 0.0, 25000.0, low_inclusive=False, unit="kg/m^3",
+                    error=ConfigurationError)
         check_range("gas_gamma", self.gas_gamma, 1.0, 5.0 / 3.0, unit="", error=ConfigurationError)
         check_range("gas_temperature_K", self.gas_temperature_K, 0.0, 1000.0, low_inclusive=False, unit="K", error=ConfigurationError)
         pair = check_range("gas_temperature_range_K", self.gas_temperature_range_K, 0.0, 1000.0, low_inclusive=False, unit="K",
@@ -172,6 +177,17 @@ def frame_volume_m3(config: Configuration, material: FrameMaterial) -> float:
     """Internal gas volume V = pi r^2 x 2 (l + a + n w), m^3."""
     perimeter = 2.0 * (config.sail_length_m + config.frame_width_m)
     return math.pi * material.tube_inner_radius_m**2 * perimeter
+
+
+def film_mass_kg(config: Configuration, material: FrameMaterial) -> float:
+    """Mass of the tube's wall film, rho pi ((r + d)^2 - r^2) x 2 (l + a + n w), kg.
+
+    The paper's frame mass m4 (Configuration.frame_mass_kg) is an input of the mass budget; the
+    film, the part of it the wall thickness sets, must fit inside it (docs/frame.md).
+    """
+    perimeter = 2.0 * (config.sail_length_m + config.frame_width_m)
+    r, d = material.tube_inner_radius_m, material.wall_thickness_m
+    return material.wall_density_kg_m3 * math.pi * ((r + d) ** 2 - r**2) * perimeter
 
 
 def frame_check(config: Configuration, material: FrameMaterial, gas_moles: float, pressure_Pa: float) -> FrameResult:

@@ -105,6 +105,8 @@ def test_gas_moles_flips_frame_at_the_window_ends(new_browser, open_dashboard):
     # The wall stress at the chosen gas load next to its allowable: 1 mol at 358.15 K, 23.5 of 69 MPa.
     assert dash.metric("frame_wall_stress") == "23.5 / 69.0 MPa"
     assert dash.metric("frame_limits") == "wrinkling 213 K – hoop 358 K"
+    # The film of the 50 um wall, 0.3595 kg, against the budget's pinned m4 = 0.57 kg.
+    assert dash.metric("frame_film") == "0.359 / 0.570 kg"
     # The slider (0.01 steps of log10 mol) on either side of each end, then the number box at +-0.2 %.
     for end, below, above in ((least, "wrinkles at the cold case", "ok"), (most, "ok", "burst at the hot case")):
         for position in (np.floor(np.log10(end) * 100) / 100, np.ceil(np.log10(end) * 100) / 100):
@@ -164,7 +166,7 @@ def _controls(dash) -> dict:
 
 CARDS = ("inertia_geometry", "inertia_used", "sail_area", "total_mass", "cd_face_on", "frame_moles", "frame_deflection",
          "frame_stress", "frame_governing", "frame_verdict", "frame_window", "frame_limits", "frame_wall_stress", "frame_moment",
-         "frame_reason", "settle_linear", "max_torque")
+         "frame_film", "frame_reason", "settle_linear", "max_torque")
 
 
 def test_share_link_reproduces_every_value(new_browser, open_dashboard):

@@ -126,12 +126,32 @@ def test_baseline_frame_by_hand(baseline_sizing):
     assert f["gas_temperature_range_K"] == [cold, hot]
     assert (f["verdict"], f["ok"], f["paper_ok"]) == ("ok", True, True)
     assert (f["window_min_governing"], f["window_max_governing"], f["leak_time_days"]) == ("wrinkling", "hoop", None)
+    # the film: 1420 kg/m^3 x pi ((r + d)^2 - r^2) x 32.2 m = 0.3595 kg, within the budget's m4 = 0.57 kg
+    film = 1420.0 * math.pi * ((r + d) ** 2 - r**2) * 2 * (l + span)
+    assert f["film_mass_kg"] == pytest.approx(film, rel=1e-9) and film == pytest.approx(0.35947, rel=1e-4)
+    assert (f["frame_mass_kg"], f["film_within_frame_mass"]) == (0.57, True)
     # the numbers, written out (4 digits; the load depends on the NRLMSIS build within 1e-5)
     assert (volume, p_cold, p_hot, hoop) == pytest.approx((0.06322455, 28030.69, 47099.18, 23.54959e6), rel=1e-6)
     assert (moment, m_wrinkle, m_collapse) == pytest.approx((0.01893, 0.6880, 1.376), rel=1e-3)
     assert (least, most) == pytest.approx((0.02752, 2.930), rel=1e-3)
     assert f["reason"] == ("1 mol lie in the window 0.02752-2.93 mol: at 358.15 K the wall stress is 23.55 MPa of [sigma] = 69 MPa; "
                            "at 213.15 K the pressure is 36.3 times the wrinkling pressure")
+
+
+def test_film_mass_follows_the_wall_and_the_sails():
+    base = ev.evaluate_sizing(baseline_scenario()).frame
+    # the film is linear in rho and, for d << r, nearly in d: 3x the wall (150 um) is 3.003x the film
+    thick = ev.evaluate_sizing(load_scenario({"frame": {"wall_thickness_m": 150e-6}})).frame
+    assert thick.film_mass_kg / base.film_mass_kg == pytest.approx((2 * 0.025 * 150e-6 + 150e-6**2) / (2 * 0.025 * 50e-6 + 50e-6**2))
+    assert (thick.film_mass_kg > 0.57, thick.film_within_frame_mass) == (True, False)
+    dense = ev.evaluate_sizing(load_scenario({"frame": {"wall_density_kg_m3": 2840.0}})).frame
+    assert dense.film_mass_kg == pytest.approx(2 * base.film_mass_kg, rel=1e-12)
+    # sail scale 2: the perimeter 2 (l + a + n w) grows from 32.2 m to 2 (8 sqrt 2 + 0.1 + 8 sqrt 2) = 45.45 m
+    big = ev.evaluate_sizing(load_scenario({"spacecraft": {"sail_scale": 2.0}})).frame
+    assert big.film_mass_kg / base.film_mass_kg == pytest.approx((16 * math.sqrt(2) + 0.1) / 16.1, rel=1e-12)
+    # the budget's m4 is the input: it moves the verdict on the film, not the film
+    budget = ev.evaluate_sizing(load_scenario({"spacecraft": {"frame_mass_kg": 0.3}})).frame
+    assert (budget.film_mass_kg, budget.frame_mass_kg, budget.film_within_frame_mass) == (base.film_mass_kg, 0.3, False)
 
 
 def test_frame_limits_follow_the_gas_and_the_leak():

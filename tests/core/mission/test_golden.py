@@ -47,7 +47,8 @@ ADDED = {"deorbit.reentry_date", "deorbit.space_weather", "lifetime.reentry_date
 ADDED |= {f"sizing.frame.{name}" for name in (
     "paper_ok", "verdict", "reason", "window_moles", "window_min_governing", "window_max_governing", "gas_temperature_range_K",
     "gas_pressure_Pa", "volume_m3", "wall_stress_Pa", "hoop_stress_Pa", "axial_stress_Pa", "bending_stress_Pa",
-    "bending_moment_Nm", "wrinkling_moment_Nm", "collapse_moment_Nm", "wrinkling_pressure_Pa", "burst_pressure_Pa")}
+    "bending_moment_Nm", "wrinkling_moment_Nm", "collapse_moment_Nm", "wrinkling_pressure_Pa", "burst_pressure_Pa",
+    "film_mass_kg", "frame_mass_kg", "film_within_frame_mass")}
 #: Outputs added since that are null in the baseline (its Cd and area are pinned: no drag model; its frame does not leak).
 ADDED_NULL = {"deorbit.sail_projected_area_m2", "lifetime.sail_projected_area_m2", "sizing.frame.leak_time_days"}
 #: Outputs whose meaning changed since, with the output that now carries the recorded meaning.
