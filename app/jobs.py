@@ -1,13 +1,18 @@
-"""Study jobs of one application: a directory of job folders, one runner thread, one backend.
+"""Study jobs of one application: a directory of job folders, one scheduler thread, one backend.
 
-Jobs run in one background thread per application (so jobs queue rather than compete),
-independent of the request that started them: a client that disconnects does not stop its
-job. Consecutive jobs share one backend (worker processes start once, not per job); it is
-released after POOL_IDLE_S without a job, and its workers run at STUDY_NICE, below the
-interactive requests. Each job lives in its own directory (:class:`app.batch.runner.StudyJob`)
-under ``settings.studies_dir`` (default ``studies`` beside the scenario store), written
-atomically, so results survive the server; a job found ``running`` at start-up is shown as
-``interrupted`` and can be resumed, and the temporary files of killed writers are removed.
+Jobs run in one background thread per application, independent of the request that started
+them: a client that disconnects does not stop its job. The thread is a fair scheduler (issue
+17): every admitted job (at most MAX_ACTIVE_JOBS at once, the others wait in order) has its
+chunks submitted to the shared backend round robin, one chunk of each job in turn, with at
+most 2 x the backend's workers chunks in flight. A 1-case study submitted behind a 100k one
+is therefore done after at most a few of the big one's chunks, not after all of them
+(``events`` records the order, for the tests). Consecutive jobs share one backend (worker
+processes start once, not per job); it is released after POOL_IDLE_S without a job, and its
+workers run at STUDY_NICE, below the interactive requests. Each job lives in its own
+directory (:class:`app.batch.runner.StudyJob`) under ``settings.studies_dir`` (default
+``studies`` beside the scenario store), written atomically, so results survive the server; a
+job found ``running`` at start-up is shown as ``interrupted`` and can be resumed, and the
+temporary files of killed writers are removed.
 
 The backend is chosen by the server's settings (:class:`app.settings.Settings`):
 ``IDSICE_STUDY_WORKERS`` (worker processes, default the number of CPUs; 1 runs in the
@@ -17,23 +22,33 @@ server process) and ``IDSICE_DASK_ADDRESS`` (``tcp://HOST:PORT`` of a Dask sched
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import shutil
 import threading
 import time
 import uuid
-from concurrent.futures import ThreadPoolExecutor
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from dataclasses import dataclass
 from pathlib import Path
 
 from app.atomic import StorageLimit, directory_bytes, sweep_temporaries
 from app.batch import StudyJob, make_backend
+from app.batch.runner import JobRun
 from idsice_core.mission.study import Study
+
+logger = logging.getLogger(__name__)
 
 JOB_ID_PATTERN = re.compile(r"^[0-9a-f]{32}$")
 _ACTIVE = ("queued", "running")
 #: Longest wait of a purge for the running case of its job to stop, s.
 PURGE_WAIT_S = 10.0
+#: Jobs whose chunks are interleaved at once; later ones wait, in order.
+MAX_ACTIVE_JOBS = 16
+#: Scheduler events kept in StudyJobs.events.
+EVENTS_KEPT = 10_000
 
 
 #: Bytes a study writes per case and result column (its chunk files' JSON rows; measured
@@ -60,8 +75,8 @@ POOL_IDLE_S = 60.0
 
 
 class StudyJobs:
-    """The study jobs of one application: a directory of job folders, one runner thread, and
-    the backend its jobs share (created at the first job, owned by the runner thread)."""
+    """The study jobs of one application: a directory of job folders, one scheduler thread,
+    and the backend its jobs share (created at the first job, owned by the scheduler thread)."""
 
     def __init__(self, directory: Path, *, workers: int | None = None, dask: str | None = None, quotas: dict | None = None) -> None:
         self.directory = Path(directory)
@@ -70,15 +85,22 @@ class StudyJobs:
         self.workers = workers if workers is not None else (os.cpu_count() or 1)
         self.dask = dask
         self._lock = threading.Lock()
-        self._cancel: dict[str, threading.Event] = {}
-        self._running: str | None = None  # the job whose run is writing its files
+        self._changed = threading.Condition(self._lock)  # notified when a job is queued, stops or is purged
+        self._cancel: dict[str, threading.Event] = {}  # queued or admitted job -> its cancel event
+        self._waiting: deque[str] = deque()  # queued jobs, not yet admitted, in order
+        self._active: dict[str, _Active] = {}  # admitted jobs
         self._purged: set[str] = set()  # queued or running jobs whose files are to be deleted
         self._known: dict[str, StudyJob] = {}  # job id -> its StudyJob, read once
-        self._run_ended = threading.Condition(self._lock)
-        self._runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="idsice-study")
+        self._closing = False
+        self._thread: threading.Thread | None = None
+        self._wakeup: Future = Future()  # set to wake the scheduler while it waits for chunks
         self._backend = None
-        self._last_job_end = 0.0
-        self._idle_timer: threading.Timer | None = None
+        self._backend_broken = False
+        self._inflight: dict[Future, tuple[str, int]] = {}  # the backend's chunks: future -> (job id, chunk id)
+        self._served = 0  # chunks submitted so far (the round robin's clock)
+        self._last_job_end = time.monotonic()
+        #: ("admitted" | "chunk" | "finished", job id, chunk id or state), in the scheduler's order
+        self.events: deque[tuple[str, str, object]] = deque(maxlen=EVENTS_KEPT)
         sweep_temporaries(self.directory, recursive=True)  # left by writers that were killed
         self._mark_orphans()
 
@@ -167,78 +189,206 @@ class StudyJobs:
 
     def _queue(self, job_id: str) -> None:
         event = threading.Event()
-        with self._lock:
-            self._cancel[job_id] = event
         self.job(job_id).mark("queued")
-        self._runner.submit(self._run, job_id, event)
-
-    def _run(self, job_id: str, cancel: threading.Event) -> None:
         with self._lock:
-            if job_id in self._purged:  # purged while queued: write nothing
-                self._purged.discard(job_id)
-                self._cancel.pop(job_id, None)
-                return
-            self._running = job_id
-        try:
-            job = self.job(job_id)
-            if cancel.is_set():
-                job.mark("cancelled")
-                return
-            try:
-                if self._backend is None:
-                    self._backend = make_backend(workers=self.workers, dask=self.dask, nice=STUDY_NICE)
-                job.run(self._backend, cancel=cancel)
-            except Exception:  # noqa: BLE001 - the runner has recorded state "failed" and the reason
-                self._release_backend()  # a broken pool or a lost cluster is not reused
-        except KeyError:
-            pass  # purged before it ran
-        finally:
+            if self._closing:
+                raise RuntimeError("the study jobs are closing")
+            self._cancel[job_id] = event
+            self._waiting.append(job_id)
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._schedule, name="idsice-study-scheduler", daemon=True)
+                self._thread.start()
+            self._wake_locked()
+
+    def _wake_locked(self) -> None:
+        self._changed.notify_all()
+        if not self._wakeup.done():
+            self._wakeup.set_result(None)
+
+    # --- the scheduler thread ------------------------------------------------------------
+    def _schedule(self) -> None:
+        """Admit queued jobs, submit their chunks round robin, write what comes back; until close()."""
+        while True:
             with self._lock:
-                self._cancel.pop(job_id, None)
+                if self._closing and not self._inflight:
+                    return
+                if not self._waiting and not self._active and not self._inflight:
+                    idle_s = POOL_IDLE_S - (time.monotonic() - self._last_job_end)
+                    if self._backend is not None and idle_s <= 0:
+                        backend, self._backend = self._backend, None
+                    else:
+                        self._changed.wait(idle_s if self._backend is not None else None)
+                        continue
+                else:
+                    backend = None
+                if self._wakeup.done():
+                    self._wakeup = Future()
+                wakeup = self._wakeup
+            if backend is not None:  # idle for POOL_IDLE_S: its workers go
+                backend.close()
+                continue
+            try:
+                self._admit()
+                self._stop_cancelled()
+                self._fill()
+                if self._inflight:
+                    done, _ = wait([*self._inflight, wakeup], return_when=FIRST_COMPLETED)
+                    for future in done:
+                        if future is not wakeup:
+                            self._collect(future)
+                self._release_if_broken()
+            except Exception as exc:  # noqa: BLE001 - a fault of the scheduler itself: its jobs fail, it goes on
+                logger.exception("the study scheduler failed; its running jobs are marked failed")
+                self._backend_broken = True
+                for active in list(self._active.values()):
+                    self._end(active.job_id, active, None, error=exc)
+
+    def _admit(self) -> None:
+        """Start the runs of queued jobs while fewer than MAX_ACTIVE_JOBS run."""
+        while True:
+            with self._lock:
+                if self._closing or not self._waiting or len(self._active) >= MAX_ACTIVE_JOBS:
+                    return
+                job_id = self._waiting.popleft()
                 purged = job_id in self._purged
-                self._purged.discard(job_id)
-            if purged:  # purged while it ran: delete what it wrote after the purge
-                shutil.rmtree(self.path_of(job_id), ignore_errors=True)
-            with self._lock:
-                self._running = None
-                self._run_ended.notify_all()
-            self._last_job_end = time.monotonic()
-            self._release_when_idle()
-
-    # --- the shared backend ---------------------------------------------------------------
-    def _release_backend(self) -> None:
-        backend, self._backend = self._backend, None
-        if backend is not None:
-            backend.close()
-
-    def _release_when_idle(self) -> None:
-        """In POOL_IDLE_S, release the backend unless another job has run meanwhile."""
-        def check():  # in the runner thread, so never while a job uses the backend
-            if time.monotonic() - self._last_job_end >= POOL_IDLE_S:
-                self._release_backend()
-
-        def submit_check():
+                cancel = self._cancel.get(job_id)
+            if purged or cancel is None or cancel.is_set():
+                self._end(job_id, None, "cancelled")
+                continue
             try:
-                self._runner.submit(check)
-            except RuntimeError:  # the runner was shut down: close() releases the backend
-                pass
+                job = self.job(job_id)
+                backend = self._get_backend()
+                run = job.begin_run(getattr(backend, "name", str(backend)))
+            except KeyError:  # purged before it ran
+                self._end(job_id, None, None)
+                continue
+            except Exception as exc:  # noqa: BLE001 - a backend that cannot start, a full disk
+                self._fail(job_id, exc)
+                continue
+            active = _Active(job_id, run, cancel, deque(run.todo))
+            with self._lock:
+                self._active[job_id] = active
+            self.events.append(("admitted", job_id, len(run.todo)))
+            if not run.todo:  # every chunk was done before (a resumed job)
+                self._end(job_id, active, "done")
 
-        timer = threading.Timer(POOL_IDLE_S, submit_check)
-        timer.daemon = True
+    def _get_backend(self):
+        if self._backend is None:
+            self._backend = make_backend(workers=self.workers, dask=self.dask, nice=STUDY_NICE)
+            self._backend_broken = False
+        return self._backend
+
+    def _window(self) -> int:
+        return 2 * max(1, getattr(self._backend, "workers", 1))
+
+    def _stop_cancelled(self) -> None:
+        """End the admitted jobs whose cancel event is set (their chunks in flight are dropped)."""
         with self._lock:
-            previous, self._idle_timer = self._idle_timer, timer
-        if previous is not None:
-            previous.cancel()
-        timer.start()
+            stopped = [a for a in self._active.values() if a.cancel.is_set()]
+        for active in stopped:
+            self._end(active.job_id, active, "cancelled")
+
+    def _fill(self) -> None:
+        """Submit chunks, one per admitted job in turn, until the backend's window is full."""
+        while len(self._inflight) < self._window():
+            with self._lock:
+                ready = [a for a in self._active.values() if a.todo and not a.cancel.is_set()]
+                if not ready:
+                    return
+                # round robin: the job served longest ago (a new job first)
+                active = min(ready, key=lambda a: a.served)
+                self._served += 1
+                active.served = self._served
+            chunk_id = active.todo.popleft()
+            try:
+                future = self._get_backend().submit_chunk(active.run.job.study, active.run.cases(chunk_id))
+            except Exception as exc:  # noqa: BLE001 - a broken pool, a lost cluster
+                self._backend_broken = True
+                self._end(active.job_id, active, None, error=exc)
+                continue
+            active.inflight += 1
+            self._inflight[future] = (active.job_id, chunk_id)
+
+    def _collect(self, future: Future) -> None:
+        """A chunk came back: write it (unless its job has ended meanwhile); end a finished job."""
+        job_id, chunk_id = self._inflight.pop(future)
+        with self._lock:
+            active = self._active.get(job_id)
+        if active is None:
+            return  # its job was cancelled or failed while the chunk ran
+        active.inflight -= 1
+        if active.cancel.is_set():  # cancelled or purged: nothing more is written
+            self._end(job_id, active, "cancelled")
+            return
+        try:
+            rows = future.result()
+            active.run.record(chunk_id, rows)
+        except Exception as exc:  # noqa: BLE001 - the runner failed (not a case: those are rows)
+            self._backend_broken = not isinstance(exc, OSError)  # a write error does not break the backend
+            self._end(job_id, active, None, error=exc)
+            return
+        self.events.append(("chunk", job_id, chunk_id))
+        if not active.todo and not active.inflight:
+            self._end(job_id, active, "done")
+
+    def _end(self, job_id: str, active: "_Active | None", state: str | None, *, error: BaseException | None = None) -> None:
+        """A job stops: ``state`` written (``done`` or ``cancelled``), or the ``error`` recorded
+        as ``failed``; a purged job's directory deleted. Its chunks still in flight are dropped."""
+        for future, (owner, _) in list(self._inflight.items()):
+            if owner == job_id and future.cancel():
+                del self._inflight[future]
+        with self._lock:
+            purged = job_id in self._purged
+        try:
+            if purged:
+                pass
+            elif error is not None:
+                if active is not None:
+                    active.run.fail(error)
+                else:
+                    self.job(job_id).mark("failed", error=f"{type(error).__name__}: {error}")
+            elif state is not None and active is not None:
+                active.run.finish(cancelled=state == "cancelled")
+            elif state == "cancelled":
+                self.job(job_id).mark("cancelled")
+        except (KeyError, OSError):
+            pass  # purged meanwhile, or a full disk: the job is shown as it was last written
+        with self._lock:
+            self._active.pop(job_id, None)
+            self._cancel.pop(job_id, None)
+            self._purged.discard(job_id)
+            self._last_job_end = time.monotonic()
+        if purged:  # purged while queued or running: delete what it wrote after the purge
+            shutil.rmtree(self.path_of(job_id), ignore_errors=True)
+        self.events.append(("finished", job_id, "purged" if purged else ("failed" if error is not None else state)))
+        with self._lock:
+            self._changed.notify_all()
+
+    def _fail(self, job_id: str, exc: BaseException) -> None:
+        self._backend_broken = True
+        self._end(job_id, None, None, error=exc)
+
+    def _release_if_broken(self) -> None:
+        """A backend that failed a chunk (a broken pool, a lost cluster) is not reused: it is
+        closed once its chunks in flight are back, and the next job starts a new one."""
+        if self._backend_broken and not self._inflight and self._backend is not None:
+            backend, self._backend = self._backend, None
+            self._backend_broken = False
+            try:
+                backend.close()
+            except Exception:  # noqa: BLE001 - already broken
+                pass
 
     def cancel(self, job_id: str) -> None:
         with self._lock:
             event = self._cancel.get(job_id)
+            queued = job_id in self._waiting
         if event is not None:
             event.set()
-            job = self.job(job_id)
-            if job.status().get("state") == "queued":
-                job.mark("cancelled")
+            if queued:
+                self.job(job_id).mark("cancelled")
+            with self._lock:
+                self._wake_locked()
 
     def resume(self, job_id: str) -> None:
         state = self.job(job_id).status().get("state")
@@ -246,22 +396,34 @@ class StudyJobs:
             self._queue(job_id)
 
     def close(self, *, wait: bool = True) -> None:
-        """Cancel every queued or running job of this application, stop its runner thread and
-        its backend's workers (``wait=False``: in the background, once the running job stops)."""
+        """Cancel every queued or running job of this application, stop its scheduler thread
+        and its backend's workers (``wait=False``: in the background, once the chunks in
+        flight are back)."""
         with self._lock:
+            self._closing = True
             events = list(self._cancel.values())
-            timer, self._idle_timer = self._idle_timer, None
-        if timer is not None:
-            timer.cancel()
+            thread = self._thread
+            self._wake_locked()
         for event in events:
             event.set()
+
+        def stop() -> None:
+            if thread is not None:
+                thread.join()
+            with self._lock:
+                for job_id in list(self._waiting):
+                    self._cancel.pop(job_id, None)
+                self._waiting.clear()
+            for active in list(self._active.values()):
+                self._end(active.job_id, active, "cancelled")
+            backend, self._backend = self._backend, None
+            if backend is not None:
+                backend.close()
+
         if wait:
-            self._runner.shutdown(wait=True, cancel_futures=True)
-            self._release_backend()
+            stop()
         else:
-            self._runner.shutdown(wait=False, cancel_futures=True)
-            threading.Thread(target=lambda: (self._runner.shutdown(wait=True), self._release_backend()),
-                             name="idsice-study-close", daemon=True).start()
+            threading.Thread(target=stop, name="idsice-study-close", daemon=True).start()
 
     def purge(self, job_id: str) -> None:
         """Cancel the job and delete its files. A run in progress is waited for (up to
@@ -272,5 +434,17 @@ class StudyJobs:
                 self._purged.add(job_id)
         self.cancel(job_id)
         with self._lock:
-            self._run_ended.wait_for(lambda: self._running != job_id, timeout=PURGE_WAIT_S)
+            self._changed.wait_for(lambda: job_id not in self._cancel, timeout=PURGE_WAIT_S)
         shutil.rmtree(self.path_of(job_id), ignore_errors=True)
+
+
+@dataclass(eq=False)
+class _Active:
+    """An admitted job in the scheduler: its run, its cancel event, the chunks still to submit."""
+
+    job_id: str
+    run: JobRun
+    cancel: threading.Event
+    todo: deque
+    inflight: int = 0
+    served: int = 0  # the scheduler's clock when a chunk of this job was last submitted (0: never)

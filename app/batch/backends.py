@@ -4,6 +4,9 @@ Every backend runs the same worker function, :func:`idsice_core.mission.batch.ru
 same chunks, so the rows are identical whichever backend runs them. ``map_chunks`` yields
 ``(chunk_id, rows)`` as chunks finish (in any order) and keeps only a few chunks in flight,
 so that a cancel takes effect quickly and a million-case study does not sit in memory.
+``submit_chunk`` runs one chunk of any study and returns a ``concurrent.futures.Future`` of
+its rows: the server's job scheduler (:class:`app.jobs.StudyJobs`) interleaves the chunks of
+several studies with it on one backend.
 
 - :class:`InProcessBackend`: one chunk after another in the calling thread.
 - :class:`ProcessPoolBackend`: ``concurrent.futures.ProcessPoolExecutor`` with ``workers``
@@ -19,7 +22,8 @@ import multiprocessing
 import os
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections import OrderedDict
+from concurrent.futures import FIRST_COMPLETED, Future, InvalidStateError, ProcessPoolExecutor, wait
 from typing import Iterator, Sequence
 
 from idsice_core.mission.batch import run_chunk
@@ -52,6 +56,15 @@ class InProcessBackend:
             if cancel is not None and cancel.is_set():
                 return
             yield chunk_id, run_chunk(study, cases)
+
+    def submit_chunk(self, study: Study, cases: Chunk) -> Future:
+        """Run the chunk now, in the calling thread; its Future is done when this returns."""
+        future: Future = Future()
+        try:
+            future.set_result(run_chunk(study, list(cases)))
+        except Exception as exc:  # noqa: BLE001 - the caller reads it from the Future
+            future.set_exception(exc)
+        return future
 
     def close(self) -> None:
         pass
@@ -140,6 +153,9 @@ class ProcessPoolBackend:
             cancel_future=lambda f: f.cancel(),
         )
 
+    def submit_chunk(self, study: Study, cases: Chunk) -> Future:
+        return self._pool.submit(run_chunk, study, list(cases))
+
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
@@ -159,6 +175,8 @@ class DaskBackend:
     """
 
     name = "dask"
+    #: Studies kept scattered on the cluster for submit_chunk.
+    SCATTERED_STUDIES = 8
 
     def __init__(self, address: str | None = None, *, workers: int = 2, timeout_s: float = 30.0) -> None:
         try:
@@ -182,6 +200,35 @@ class DaskBackend:
         self.address = address
         n = len(self._client.scheduler_info().get("workers", {}))
         self.workers = max(n, 1)
+        self._scattered: OrderedDict[int, tuple[Study, object]] = OrderedDict()  # id(study) -> (study, its future)
+
+    def submit_chunk(self, study: Study, cases: Chunk) -> Future:
+        """The chunk as a task of the cluster (the study is scattered once, the last
+        SCATTERED_STUDIES kept); a ``concurrent.futures.Future`` of its rows."""
+        entry = self._scattered.get(id(study))
+        if entry is None or entry[0] is not study:
+            [shared] = self._client.scatter([study], broadcast=True, hash=False)
+            entry = self._scattered[id(study)] = (study, shared)
+            while len(self._scattered) > self.SCATTERED_STUDIES:
+                self._scattered.popitem(last=False)
+        self._scattered.move_to_end(id(study))
+        task = self._client.submit(run_chunk, entry[1], list(cases), pure=False)
+        future: Future = Future()
+
+        def copy(done) -> None:  # in the client's thread
+            try:
+                future.set_result(done.result())
+            except InvalidStateError:  # cancelled by the caller meanwhile
+                pass
+            except BaseException as exc:  # noqa: BLE001 - the caller reads it from the Future
+                try:
+                    future.set_exception(exc)
+                except InvalidStateError:
+                    pass
+
+        task.add_done_callback(copy)
+        future.add_done_callback(lambda f: f.cancelled() and task.cancel())
+        return future
 
     def map_chunks(self, study: Study, chunks, cancel: threading.Event | None = None) -> Iterator[tuple[int, list]]:
         client = self._client

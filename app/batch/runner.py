@@ -179,49 +179,82 @@ class StudyJob:
         self._write_status(state, done, failed, **extra)
 
     # --- running -----------------------------------------------------------------------
+    def begin_run(self, backend_name: str) -> "JobRun":
+        """Start a run of the unfinished chunks (status ``running``): the caller submits the
+        chunks of :meth:`JobRun.chunks`, hands each result to :meth:`JobRun.record` and ends with
+        :meth:`JobRun.finish` (or :meth:`JobRun.fail`). :meth:`run` drives one on one backend;
+        :class:`app.jobs.StudyJobs` interleaves the runs of several jobs on a shared one."""
+        return JobRun(self, backend_name)
+
     def run(self, backend, *, progress: Progress | None = None, cancel: threading.Event | None = None) -> RunSummary:
         """Run every unfinished chunk on ``backend``; returns when done, cancelled or failed.
 
         Finished chunks are written as they arrive, so an exception (KeyboardInterrupt
         included) leaves a resumable directory. Failed cases are rows, not errors.
         """
-        start = time.perf_counter()
-        sweep_temporaries(self.directory, recursive=True)
-        finished = self.finished_chunks()
-        done, failed = self.counts()
-        todo = [k for k in range(self.n_chunks) if k not in finished]
-        table = generate_cases(self.study)
-        self._write_status("running", done, failed, backend=getattr(backend, "name", str(backend)), started_unix=time.time())
+        run = self.begin_run(getattr(backend, "name", str(backend)))
         if progress is not None:
-            progress(done, self.n_cases, failed)
-        resumed_done = done
-
-        def chunks():
-            # generated lazily, chunk by chunk, in a dict-like view for the backend
-            return _LazyChunks(todo, lambda k: list(zip(self.chunk_indices(k), table.updates(self.chunk_indices(k)))))
-
-        state = "done"
+            progress(run.done, self.n_cases, run.failed)
         try:
-            for chunk_id, rows in backend.map_chunks(self.study, chunks(), cancel):
-                write_json_atomic(self.chunk_path(chunk_id), {"chunk": chunk_id, "rows": rows})
-                done += len(rows)
-                failed += sum(r["status"] != "ok" for r in rows)
-                elapsed = time.perf_counter() - start
-                self._write_status("running", done, failed, cases_per_s=(done - resumed_done) / max(elapsed, 1e-9))
+            for chunk_id, rows in backend.map_chunks(self.study, run.chunks(), cancel):
+                run.record(chunk_id, rows)
                 if progress is not None:
-                    progress(done, self.n_cases, failed)
-            if cancel is not None and cancel.is_set() and done < self.n_cases:
-                state = "cancelled"
+                    progress(run.done, self.n_cases, run.failed)
         except BaseException as exc:
-            state = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
-            self._write_status(state, done, failed, error=f"{type(exc).__name__}: {exc}", finished_unix=time.time())
+            run.fail(exc)
             raise
-        self._write_status(state, done, failed, finished_unix=time.time())
-        return RunSummary(state, self.n_cases, done, failed, time.perf_counter() - start)
+        return run.finish(cancelled=cancel is not None and cancel.is_set())
 
     def export(self, path: str | Path) -> Path:
         """Write every finished row to ``path`` (.csv or .parquet), atomically, chunk by chunk."""
         return write_results(path, self.study.columns(), self.study.column_types(), self.row_batches())
+
+
+class JobRun:
+    """One run of a job's unfinished chunks (:meth:`StudyJob.begin_run`): which chunks are
+    left, and the files and status written as their rows arrive."""
+
+    def __init__(self, job: StudyJob, backend_name: str) -> None:
+        self.job = job
+        self.started = time.perf_counter()
+        sweep_temporaries(job.directory, recursive=True)
+        finished = job.finished_chunks()
+        self.done, self.failed = job.counts()
+        self.resumed_done = self.done
+        #: the unfinished chunk ids, in order
+        self.todo = [k for k in range(job.n_chunks) if k not in finished]
+        self._table = generate_cases(job.study)
+        job._write_status("running", self.done, self.failed, backend=backend_name, started_unix=time.time())
+
+    def cases(self, chunk_id: int) -> list[tuple[int, dict]]:
+        """[(case index, updates)] of one chunk, generated when asked for."""
+        indices = self.job.chunk_indices(chunk_id)
+        return list(zip(indices, self._table.updates(indices)))
+
+    def chunks(self) -> "_LazyChunks":
+        """The unfinished chunks as a mapping chunk_id -> cases, each built when reached."""
+        return _LazyChunks(self.todo, self.cases)
+
+    def record(self, chunk_id: int, rows: list[dict]) -> None:
+        """Write a finished chunk's rows and the status with the new counts."""
+        job = self.job
+        write_json_atomic(job.chunk_path(chunk_id), {"chunk": chunk_id, "rows": rows})
+        self.done += len(rows)
+        self.failed += sum(r["status"] != "ok" for r in rows)
+        elapsed = time.perf_counter() - self.started
+        job._write_status("running", self.done, self.failed, cases_per_s=(self.done - self.resumed_done) / max(elapsed, 1e-9))
+
+    def fail(self, exc: BaseException) -> None:
+        """The run stopped on ``exc`` (state ``interrupted`` for a KeyboardInterrupt, else ``failed``)."""
+        state = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+        self.job._write_status(state, self.done, self.failed, error=f"{type(exc).__name__}: {exc}", finished_unix=time.time())
+
+    def finish(self, *, cancelled: bool = False) -> RunSummary:
+        """The run ended: ``done``, or ``cancelled`` if it was stopped with cases left."""
+        job = self.job
+        state = "cancelled" if cancelled and self.done < job.n_cases else "done"
+        job._write_status(state, self.done, self.failed, finished_unix=time.time())
+        return RunSummary(state, job.n_cases, self.done, self.failed, time.perf_counter() - self.started)
 
 
 class _LazyChunks:
@@ -239,4 +272,4 @@ class _LazyChunks:
         return len(self._ids)
 
 
-__all__ = ["STATES", "STUDY_LIMITS", "JobDirectoryError", "RunSummary", "StudyJob", "default_chunk_size"]
+__all__ = ["STATES", "STUDY_LIMITS", "JobDirectoryError", "JobRun", "RunSummary", "StudyJob", "default_chunk_size"]

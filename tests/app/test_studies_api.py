@@ -8,6 +8,7 @@ import json
 import socket
 import threading
 import time
+from concurrent.futures import Future
 
 import httpx
 import pytest
@@ -19,7 +20,7 @@ from app.api import create_api_app
 from app.batch import InProcessBackend, StudyJob
 from app.jobs import studies_directory
 from app.settings import Settings
-from idsice_core.mission.batch import Case, evaluate_case
+from idsice_core.mission.batch import Case, evaluate_case, run_chunk
 from idsice_core.mission.study import generate_cases, load_study
 
 STUDY = {
@@ -51,21 +52,35 @@ def client(settings):
 
 
 class GatedBackend(InProcessBackend):
-    """The in-process backend, held after the first chunk of each run until the job is
-    cancelled or the test opens ``gate``: the test acts on a job known to be running, with
-    exactly one chunk done, however fast or slow the machine (no race with the runner)."""
+    """The in-process backend whose chunks after the first wait until the test opens ``gate``
+    (or their job is cancelled): the test acts on a job known to be running, with exactly one
+    chunk done, however fast or slow the machine (no race with the scheduler)."""
 
     def __init__(self) -> None:
-        self.first_done = threading.Event()  # set once the first chunk's files are written
         self.gate = threading.Event()
+        self.submitted = 0
 
-    def map_chunks(self, study, chunks, cancel=None):
-        for index, item in enumerate(super().map_chunks(study, chunks, cancel)):
-            yield item  # the runner writes the chunk and the status before it asks for the next
-            if index == 0:
-                self.first_done.set()
-                while not (self.gate.is_set() or (cancel is not None and cancel.is_set())):
-                    self.gate.wait(0.01)
+    def submit_chunk(self, study, cases):
+        self.submitted += 1
+        if self.submitted == 1:
+            return super().submit_chunk(study, cases)
+        future = Future()
+
+        def after_the_gate():
+            self.gate.wait()
+            if future.set_running_or_notify_cancel():  # False: cancelled while held
+                try:
+                    future.set_result(run_chunk(study, list(cases)))
+                except Exception as exc:  # noqa: BLE001 - read by the scheduler
+                    future.set_exception(exc)
+
+        threading.Thread(target=after_the_gate, daemon=True).start()
+        return future
+
+
+def first_chunk_done(client, url: str) -> dict:
+    """The job's status once its first chunk is written (the gated backend holds the next)."""
+    return wait_for(lambda: client.get(url).json(), lambda s: s["n_done"] > 0)
 
 
 @pytest.fixture
@@ -194,7 +209,7 @@ def test_catalogue_lists_outputs_and_limits(client):
 def test_delete_cancels_and_resume_finishes_without_redoing_cases(gated, client, settings):
     job = client.post("/api/v1/studies", json=LONG).json()
     url = job["urls"]["status"]
-    assert gated.first_done.wait(60)  # held after its first chunk (12 of the 96 cases)
+    first_chunk_done(client, url)  # held after its first chunk (12 of the 96 cases)
     r = client.delete(url)
     assert r.status_code == 200
     status = wait_for(lambda: client.get(url).json(), finished)
@@ -224,12 +239,13 @@ def test_delete_cancels_and_resume_finishes_without_redoing_cases(gated, client,
     assert client.get(url).status_code == 404
 
 
-def test_purge_of_a_running_or_queued_job_leaves_no_files(gated, client, settings):
+def test_purge_of_a_running_or_queued_job_leaves_no_files(gated, client, settings, monkeypatch):
     """Found by fuzzing: a purge while the job ran deleted its directory, and the runner's next
     writes (status, chunks) made it again, without a manifest: files no listing shows."""
+    monkeypatch.setattr(app_jobs, "MAX_ACTIVE_JOBS", 1)  # the second job waits for the first
     directory = studies_directory(settings)
     running = client.post("/api/v1/studies", json=LONG).json()
-    assert gated.first_done.wait(60)  # held after its first chunk: running until cancelled
+    first_chunk_done(client, running["urls"]["status"])  # held after its first chunk: running until cancelled
     queued = client.post("/api/v1/studies", json=STUDY).json()  # behind the running one
     assert client.get(queued["urls"]["status"]).json()["state"] == "queued"
     assert client.get(running["urls"]["status"]).json()["state"] == "running"
@@ -237,7 +253,7 @@ def test_purge_of_a_running_or_queued_job_leaves_no_files(gated, client, setting
         assert client.delete(job["urls"]["status"], params={"purge": "true"}).status_code == 204
         assert not (directory / job["id"]).exists()
     gated.gate.set()
-    last = client.post("/api/v1/studies", json=STUDY).json()  # jobs run one after another:
+    last = client.post("/api/v1/studies", json=STUDY).json()  # after the purges, a new job runs:
     assert wait_for(lambda: client.get(last["urls"]["status"]).json(), finished)["state"] == "done"
     assert sorted(p.name for p in directory.iterdir()) == [last["id"]]  # nothing came back
     assert [s["id"] for s in client.get("/api/v1/studies").json()] == [last["id"]]
