@@ -50,7 +50,7 @@ def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
     (e.g. under TestClient) still answers every route, without a 3D view.
     """
     app = create_api_app(settings)
-    app.state.live = LiveSessions(hub=viewer)
+    app.state.live = LiveSessions(hub=viewer, budget_s=app.state.settings.cpu_budget_s)
     api_lifespan = app.router.lifespan_context
 
     @asynccontextmanager
@@ -64,6 +64,8 @@ def create_app(settings: Settings | None = None, *, viewer=None) -> FastAPI:
     app.include_router(live_router)
     # Mounted last: the API, docs and live routes above take precedence over the files.
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
+    viewer_port = viewer.port if viewer is not None else None
+    app.add_middleware(SecurityHeaders, policy=content_security_policy(viewer_port, app.state.settings))
     return app
 
 
@@ -72,19 +74,68 @@ def _serve_docs_offline(app: FastAPI) -> None:
 
     FastAPI's default ``/docs`` page and ``/redoc`` load their scripts from a CDN; the server
     must work with no internet, so ``/docs`` uses ``static/vendor/swagger-ui`` and ``/redoc``
-    (not vendored) is not offered.
+    (not vendored) is not offered. FastAPI's page starts Swagger UI with an inline script,
+    which the Content-Security-Policy refuses: this page loads ``static/docs-init.js`` instead.
     """
-    from fastapi.openapi.docs import get_swagger_ui_html
+    from html import escape
+
+    from fastapi.responses import HTMLResponse
 
     app.router.routes = [r for r in app.router.routes if getattr(r, "path", None) not in ("/docs", "/redoc")]
-    title, openapi_url, redirect = f"{app.title} API", app.openapi_url, app.swagger_ui_oauth2_redirect_url
+    page = f"""<!doctype html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{escape(app.title)} API</title>
+<link rel="icon" href="data:,">
+<link rel="stylesheet" href="/vendor/swagger-ui/swagger-ui.css">
+</head>
+<body>
+<div id="swagger-ui" data-openapi-url="{escape(app.openapi_url)}"></div>
+<script src="/vendor/swagger-ui/swagger-ui-bundle.js"></script>
+<script src="/docs-init.js"></script>
+</body>
+</html>
+"""
 
     @app.get("/docs", include_in_schema=False)
     def docs():
-        return get_swagger_ui_html(openapi_url=openapi_url, title=title, oauth2_redirect_url=redirect,
-                                   swagger_js_url="/vendor/swagger-ui/swagger-ui-bundle.js",
-                                   swagger_css_url="/vendor/swagger-ui/swagger-ui.css", swagger_favicon_url="data:,",
-                                   swagger_ui_parameters={"validatorUrl": None})
+        return HTMLResponse(page)
+
+
+def content_security_policy(viewer_port: int | None, settings: Settings) -> str:
+    """The pages' policy: scripts, styles, images and requests from this origin only (styles
+    may be inline: the pages use style attributes; scripts may not), frames from the viewer."""
+    from app.api.guard import LOOPBACK_HOSTS, is_loopback
+
+    policy = ["default-src 'self'", "script-src 'self'", "style-src 'self' 'unsafe-inline'", "img-src 'self' data: blob:",
+              "connect-src 'self'", "object-src 'none'", "base-uri 'none'", "form-action 'self'", "frame-ancestors 'self'"]
+    if viewer_port:
+        # (a CSP source cannot name an IPv6 literal: a page opened on [::1] gets its viewer refused)
+        hosts = [h for h in LOOPBACK_HOSTS if ":" not in h] if is_loopback(settings.host) else ["*"]
+        policy.append("frame-src " + " ".join(f"http://{h}:{viewer_port}" for h in hosts))
+    return "; ".join(policy)
+
+
+class SecurityHeaders:
+    """Adds the Content-Security-Policy (and nosniff, no referrer) to every HTTP answer."""
+
+    def __init__(self, app, policy: str) -> None:
+        self.app = app
+        self.headers = [(b"content-security-policy", policy.encode()), (b"x-content-type-options", b"nosniff"),
+                        (b"referrer-policy", b"no-referrer")]
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def with_headers(message):
+            if message["type"] == "http.response.start":
+                message["headers"] = [*message.get("headers", []), *self.headers]
+            await send(message)
+
+        await self.app(scope, receive, with_headers)
 
 
 class PortInUseError(RuntimeError):
@@ -111,28 +162,39 @@ class _HandshakeNoise(logging.Filter):
         return "opening handshake failed" not in record.getMessage()
 
 
-def start_viewer(host: str, viewer_port: int):
-    """Start the viser server on exactly ``host:viewer_port`` and its per-tab hub.
+def start_viewer(host: str, viewer_port: int, settings: Settings | None = None):
+    """Start the viser server behind its guard (:class:`app.viewer.proxy.ViewerGuard`) on
+    exactly ``host:viewer_port``, and the per-tab hub.
 
-    Raises :class:`PortInUseError` if the port is taken, including when viser would have
-    moved to another one.
+    viser itself listens on an ephemeral port of 127.0.0.1; the guard checks Host, Origin,
+    message sizes and the number of connections on the public port. Raises
+    :class:`PortInUseError` if the port is taken.
     """
     import viser
 
+    from app.api.guard import allowed_hosts_for
     from app.viewer.hub import ViewerHub, baseline_frame
+    from app.viewer.proxy import ViewerGuard
 
+    settings = (settings or Settings()).model_copy(update={"host": host, "viewer_port": viewer_port})
     check_port_free(host, viewer_port, "viewer")
     for name in ("websockets.server", "websockets"):
         logging.getLogger(name).addFilter(_HandshakeNoise())
     with contextlib.redirect_stdout(io.StringIO()):  # viser's banner names its own port, not the dashboard's
-        server = viser.ViserServer(host=host, port=viewer_port, verbose=False)
-    if viewer_port and server.get_port() != viewer_port:
-        got = server.get_port()
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    guard = ViewerGuard(host, viewer_port, server.get_port(), allowed_hosts=allowed_hosts_for(settings),
+                        dashboard_port=settings.port, cors_origins=list(settings.cors_origins),
+                        max_connections=settings.viewer_max_connections, max_message_bytes=settings.viewer_max_message_bytes,
+                        header_timeout_s=settings.header_timeout_s)
+    try:
+        guard.start()
+    except OSError as exc:
         server.stop()
-        raise PortInUseError(f"viewer port {viewer_port} on {host} was taken while starting (viser offered {got}); choose another with --viewer-port")
+        raise PortInUseError(f"viewer port {viewer_port} on {host} was taken while starting ({exc.strerror or exc}); "
+                             "choose another with --viewer-port") from exc
     server.gui.configure_theme(show_share_button=False, show_logo=False, dark_mode=False)
     server.gui.main_panel.minimize()  # every control lives in the dashboard, none in the viewer
-    return ViewerHub(server, baseline_frame())
+    return ViewerHub(server, baseline_frame(), port=guard.port, guard=guard)
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *, settings: Settings | None = None) -> int:
@@ -142,14 +204,14 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *,
     """
     import uvicorn
 
+    settings = (settings or Settings()).model_copy(update={"host": host, "port": port, "viewer_port": viewer_port})
     try:
         check_port_free(host, port, "http")
-        hub = start_viewer(host, viewer_port)
+        hub = start_viewer(host, viewer_port, settings)
     except PortInUseError as exc:
         print(f"error: {str(exc).replace('--http-port', '--port')}", file=sys.stderr)
         return EXIT_FAILURE
     # The guard's Host check follows the address actually bound (--host), not the default.
-    settings = (settings or Settings()).model_copy(update={"host": host, "port": port, "viewer_port": viewer_port})
     app = create_app(settings, viewer=hub)
     live = app.state.live
     threading.Thread(target=live.worker.start, name="idsice-refine-warm-up", daemon=True).start()
@@ -157,13 +219,17 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, *,
         print(f"IDSICE dashboard: http://{host}:{port}/   API: http://{host}:{port}/api/v1   3D viewer: port {hub.port}", flush=True)
         # Browsers keep connections open between slider moves; uvicorn's 5 s default closed
         # them just as a request went out (bench/bench_load.py saw it under load).
-        config = uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_keep_alive=KEEP_ALIVE_S)
+        # Half-sent requests are closed after the settings' header and body timeouts (408).
+        from app.http_protocol import guarded_protocol
+
+        config = uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_keep_alive=KEEP_ALIVE_S,
+                                http=guarded_protocol(settings.header_timeout_s, settings.body_timeout_s))
         server = uvicorn.Server(config)
         server.run()
         return EXIT_OK if server.started else EXIT_FAILURE
     finally:
         live.worker.close()
-        hub.server.stop()
+        hub.stop()
 
 
 def main(argv: list[str] | None = None) -> int:

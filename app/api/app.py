@@ -10,10 +10,9 @@ from fastapi.middleware.cors import CORSMiddleware
 
 import idsice_core
 from app.settings import Settings
-from app.workers import create_executor
 
 from .errors import install_error_handlers
-from .guard import RequestGuard, allowed_hosts_for
+from .guard import CORS_HEADERS, CORS_METHODS, RequestGuard, allowed_hosts_for
 from .models import error_responses
 from .router import api_router
 
@@ -42,15 +41,14 @@ class ServerTimingMiddleware:
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI):
-    """Start the evaluation worker pool (if the settings ask for one) and stop it at shutdown."""
-    workers = app.state.settings.evaluate_workers
-    app.state.executor = create_executor(workers) if workers > 0 else None
+    """Stop the evaluation worker pool (started at its first use) at shutdown."""
     try:
         yield
     finally:
-        if app.state.executor is not None:
-            app.state.executor.shutdown(wait=True, cancel_futures=True)
-            app.state.executor = None
+        pool = getattr(app.state, "evaluate_pool", None)
+        if pool is not None:
+            pool.close()
+            app.state.evaluate_pool = None
 
 
 def create_api_app(settings: Settings | None = None) -> FastAPI:
@@ -73,14 +71,14 @@ def create_api_app(settings: Settings | None = None) -> FastAPI:
         }),
     )
     app.state.settings = settings if settings is not None else Settings()
-    app.state.executor = None
+    app.state.evaluate_pool = None
     install_error_handlers(app)
     app.include_router(api_router)
     app.add_middleware(ServerTimingMiddleware)
     settings = app.state.settings
     # Only the origins listed may read answers from another page; none by default.
-    app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=["GET", "POST", "DELETE"],
-                       allow_headers=["content-type"], expose_headers=["server-timing"])
+    app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=list(CORS_METHODS),
+                       allow_headers=list(CORS_HEADERS), expose_headers=["server-timing"])
     app.add_middleware(RequestGuard, allowed_hosts=allowed_hosts_for(settings), cors_origins=list(settings.cors_origins),
                        max_body_bytes=settings.max_body_bytes)  # added last: the outermost layer
     return app

@@ -17,11 +17,21 @@ from __future__ import annotations
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from app.http import error_body, field_error  # noqa: F401 - re-exported for the API's routes
+from app.http import (  # noqa: F401 - re-exported for the API's routes
+    MAX_ERRORS,
+    ClientGone,
+    cap_errors,
+    error_body,
+    field_error,
+    json_invalid_response,
+    unreadable_json_message,
+)
+from app.atomic import DISK_FULL_ERRNOS, StorageLimit
+from app.workers import BudgetExceeded, WorkerLost
 from idsice_core.errors import IdsiceError
 from idsice_core.mission.scenario import describe_errors
 
@@ -60,17 +70,18 @@ async def _request_validation(request: Request, exc: RequestValidationError) -> 
         # The body was not parsed at all: the fault is the Content-Type, not a field of the body.
         msg = f"the body must be sent as JSON (Content-Type: application/json), not as {content_type!r}"
         return JSONResponse(error_body(["header", "content-type"], msg, "unsupported_media_type"), status_code=UNSUPPORTED_MEDIA_TYPE)
-    items = describe_errors(errors, strip=1)
+    # Only the first MAX_ERRORS are described: the others are counted, not rendered.
+    total = getattr(exc, "total", len(errors))  # a body validated in a worker sends only the first errors
+    items = cap_errors(describe_errors(errors[:MAX_ERRORS], strip=1), total)
     return JSONResponse({"detail": items}, status_code=UNPROCESSABLE)
 
 
 def _unreadable_body(exc: StarletteHTTPException) -> JSONResponse | None:
-    """FastAPI's 400 for a body that ``json.loads`` cannot even decode (bytes that are not
-    UTF-8/16/32), as the 422 ``json_invalid`` at ``["body"]`` that other bad JSON gets."""
-    if exc.status_code != 400 or not isinstance(exc.__cause__, UnicodeDecodeError):
-        return None
-    msg = f"JSON decode error: the body is not UTF-8 text ({exc.__cause__.reason} at byte {exc.__cause__.start})"
-    return JSONResponse(error_body(["body"], msg, "json_invalid"), status_code=UNPROCESSABLE)
+    """FastAPI's 400 for a body that ``json.loads`` cannot decode (not text, nested 1000 deep,
+    an integer of 4300 digits or more), as the 422 ``json_invalid`` at ``["body"]`` that other
+    bad JSON gets."""
+    msg = unreadable_json_message(exc.__cause__) if exc.status_code == 400 and exc.__cause__ is not None else None
+    return None if msg is None else json_invalid_response(msg)
 
 
 async def _validation(request: Request, exc: ValidationError) -> JSONResponse:
@@ -80,6 +91,42 @@ async def _validation(request: Request, exc: ValidationError) -> JSONResponse:
 
 async def _idsice(request: Request, exc: IdsiceError) -> JSONResponse:
     return JSONResponse({"detail": idsice_error_items(exc, _source(request))}, status_code=UNPROCESSABLE)
+
+
+async def _budget(request: Request, exc: BudgetExceeded) -> JSONResponse:
+    """A part past its CPU-time budget: a 422 at the field that drives its cost, naming the budget."""
+    path = exc.parameter or ""
+    item = {"loc": [_source(request), *_loc_parts(path)], "path": path, "msg": str(exc), "type": "budget_exceeded",
+            "limit": exc.setting}
+    return JSONResponse({"detail": [item]}, status_code=UNPROCESSABLE)
+
+
+async def _worker_lost(request: Request, exc: WorkerLost) -> JSONResponse:
+    return JSONResponse(error_body(["request"], f"{exc}; try again", "worker_lost"), status_code=503)
+
+
+INSUFFICIENT_STORAGE = 507
+
+
+async def _storage_limit(request: Request, exc: StorageLimit) -> JSONResponse:
+    """A write that would pass a storage limit of the settings: 507 naming the limit."""
+    body = error_body(["storage", exc.where], str(exc), "storage_limit")
+    body["detail"][0]["limit"] = exc.setting
+    return JSONResponse(body, status_code=INSUFFICIENT_STORAGE)
+
+
+async def _os_error(request: Request, exc: OSError) -> JSONResponse:
+    """A write that failed: a full disk (or quota) is a 507 saying so; nothing half-made is
+    left (the writes are atomic, a new job's directory is removed)."""
+    if exc.errno in DISK_FULL_ERRNOS:
+        msg = f"the server's disk is full ({exc.strerror or exc}); nothing was stored: free some space or purge study jobs"
+        return JSONResponse(error_body(["storage", "disk"], msg, "disk_full"), status_code=INSUFFICIENT_STORAGE)
+    return JSONResponse(error_body(["storage", "disk"], f"the server could not read or write its files ({exc.strerror or exc})",
+                                   "storage_error"), status_code=500)
+
+
+async def _client_gone(request: Request, exc: ClientGone) -> Response:
+    return Response(status_code=499)  # nobody reads it: the client has gone
 
 
 _ROUTE_LOC = {404: ["url"], 405: ["method"]}
@@ -106,3 +153,8 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RequestValidationError, _request_validation)
     app.add_exception_handler(ValidationError, _validation)
     app.add_exception_handler(IdsiceError, _idsice)
+    app.add_exception_handler(BudgetExceeded, _budget)
+    app.add_exception_handler(WorkerLost, _worker_lost)
+    app.add_exception_handler(ClientGone, _client_gone)
+    app.add_exception_handler(StorageLimit, _storage_limit)
+    app.add_exception_handler(OSError, _os_error)
