@@ -48,6 +48,9 @@ class Settings(BaseSettings):
     cpu_budget_s: float = Field(30.0, gt=0.0, le=86400.0,
                                 description="CPU seconds one part of an evaluation may use in its worker (REST and live refine); "
                                             "past it the worker is stopped and the answer names this setting and the field that drives the cost")
+    compliance_cpu_budget_s: float = Field(240.0, gt=0.0, le=86400.0,
+                                           description="CPU seconds the disposal Monte Carlo (POST /compliance) or a report may use in "
+                                                       "its worker: 2000 samples that all stay up for their horizon take ~2 min")
     validation_cpu_budget_s: float = Field(20.0, gt=0.0, le=86400.0,
                                            description="CPU seconds the validation of one large request body may use in a worker")
     studies_dir: Path | None = Field(None, description="directory of batch-study jobs; None = 'studies' beside store_dir")

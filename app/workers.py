@@ -60,6 +60,9 @@ COST_FIELDS = {
     "lifetime": "deorbit.launch_dates",
     "authority_curve": "spacecraft.sail_count",
     "cd_profile": "environment",
+    "compliance": "compliance.samples",
+    "report": "compliance.samples",
+    "ephemeris": "deorbit.max_days",
 }
 
 
@@ -145,6 +148,7 @@ class _Task:
     args: tuple
     budget_s: float | None
     label: str
+    setting: str | None = None  # the Settings field of budget_s, when not the pool's
     future: Future = field(default_factory=Future)
 
 
@@ -197,11 +201,13 @@ class WorkerPool:
         self.started: deque[tuple[str, str]] = deque(maxlen=1000)
 
     # --- API --------------------------------------------------------------------------------
-    def submit(self, key: str, fn, *args, budget_s: float | None = None, label: str = "") -> Future:
+    def submit(self, key: str, fn, *args, budget_s: float | None = None, label: str = "",
+               budget_setting: str | None = None) -> Future:
         """Queue ``fn(*args)`` for ``key``; its Future gives the value or raises the task's
-        exception (:class:`BudgetExceeded` past ``budget_s`` CPU seconds). ``future.cancel()``
-        drops it, or kills its worker if it runs."""
-        task = _Task(key, fn, args, budget_s, label)
+        exception (:class:`BudgetExceeded` past ``budget_s`` CPU seconds, naming
+        ``budget_setting``, default the pool's). ``future.cancel()`` drops it, or kills its
+        worker if it runs."""
+        task = _Task(key, fn, args, budget_s, label, budget_setting)
         task.future.add_done_callback(lambda f: f.cancelled() and self._wake())
         with self._lock:
             if self._closed:
@@ -330,10 +336,11 @@ class WorkerPool:
             if worker.killed_for == "budget":
                 part = task.label or "the evaluation"
                 where = COST_FIELDS.get(task.label)
-                msg = (f"{part} needed more than its CPU-time budget of {task.budget_s:g} s ({self.budget_setting}, "
-                       f"IDSICE_{self.budget_setting.upper()}) and was stopped"
+                setting = task.setting or self.budget_setting
+                msg = (f"{part} needed more than its CPU-time budget of {task.budget_s:g} s ({setting}, "
+                       f"IDSICE_{setting.upper()}) and was stopped"
                        + (f"; its cost grows with {where}: ask for less" if where else ""))
-                _resolve(future, exception=BudgetExceeded(msg, parameter=where, setting=self.budget_setting,
+                _resolve(future, exception=BudgetExceeded(msg, parameter=where, setting=setting,
                                                           budget_s=task.budget_s))
             else:
                 self.stats["lost"] += 1

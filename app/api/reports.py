@@ -4,28 +4,36 @@
   failure table; seconds per thousand samples, bounded by ``compliance_samples_max`` and
   ``compliance_sample_years_max``).
 - ``GET /scenarios/{id}/report``: the self-contained HTML report of a stored scenario
-  (:mod:`app.report`; everything computed now, in the request's thread).
+  (:mod:`app.report`; everything computed now).
 - ``GET /scenarios/{id}/ephemeris?format=oem|czml|csv``: its de-orbit trajectory as a CCSDS
   OEM 2.0 (KVN, TEME, UTC), CZML (Cesium, FIXED frame) or CSV (TEME, SI).
+
+Each runs in the evaluation pool like every evaluating route (:mod:`app.api.evaluation`):
+within ``compliance_cpu_budget_s`` (the Monte Carlo, the report) or ``cpu_budget_s`` (the
+ephemeris) CPU seconds (past it a 422 names the budget and ``compliance.samples`` or
+``deorbit.max_days``), round robin across clients, cancelled when
+the client goes.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Query, Request, Response
+from starlette.concurrency import run_in_threadpool
 
-from app.http import refuse_server_files
+from app.bodies import BoundedBodyRoute
+from app.http import ClientGone, client_key, refuse_server_files, wait_or_cancel
 from idsice_core.mission.compliance import evaluate_compliance
 from idsice_core.mission.ephemeris import FORMATS, ephemeris_text
 from idsice_core.mission.results import ComplianceMonteCarloResults
 from idsice_core.mission.scenario import Scenario
 
-from .deps import StoreDep
+from .deps import StoreDep, evaluate_pool
 from .models import NOT_JSON, error_responses
 from .scenarios import ScenarioId, _load
 
-router = APIRouter(tags=["compliance"])
+router = APIRouter(tags=["compliance"], route_class=BoundedBodyRoute)
 
 _ERRORS = error_responses({422: "invalid scenario, work limit exceeded or numerical failure", **NOT_JSON})
 _ID_ERRORS = {**error_responses({422: "invalid stored scenario or numerical failure; loc names the field",
@@ -33,37 +41,61 @@ _ID_ERRORS = {**error_responses({422: "invalid stored scenario or numerical fail
 _SUFFIX = {"oem": "oem", "czml": "czml", "csv": "csv"}
 
 
+#: The Settings field of each task's CPU-time budget: the Monte Carlo's is larger than a part's.
+_BUDGETS = {"compliance": "compliance_cpu_budget_s", "report": "compliance_cpu_budget_s", "ephemeris": "cpu_budget_s"}
+
+
+async def _in_pool(request: Request, label: str, fn, *args):
+    """``fn(*args)`` in the evaluation pool within its CPU budget (``label`` names the task, its
+    budget's setting and its cost field), or in a thread when the pool has no workers."""
+    pool = evaluate_pool(request.app)
+    if pool is None:
+        return await run_in_threadpool(fn, *args)
+    setting = _BUDGETS[label]
+    future = pool.submit(client_key(request), fn, *args, budget_s=getattr(request.app.state.settings, setting),
+                         label=label, budget_setting=setting)
+    await wait_or_cancel(request, [future])
+    if future.cancelled():
+        raise ClientGone()  # the server is closing its pool
+    return future.result()
+
+
+def _report_html(scenario: Scenario) -> str:
+    from app.report import build_report
+
+    return build_report(scenario)
+
+
 @router.post("/compliance", response_model=ComplianceMonteCarloResults, responses=_ERRORS)
-def compliance(scenario: Scenario) -> ComplianceMonteCarloResults:
+async def compliance(scenario: Scenario, request: Request) -> ComplianceMonteCarloResults:
     """Probabilistic disposal compliance: P(re-entry within 5 and 25 years) with 95 % intervals, the
     verdict per rule, and the failure table (``compliance`` section of the scenario)."""
     refuse_server_files(scenario)
-    return evaluate_compliance(scenario)
+    return await _in_pool(request, "compliance", evaluate_compliance, scenario)
 
 
 @router.get("/scenarios/{scenario_id}/report", response_class=Response, responses={
     **_ID_ERRORS, 200: {"content": {"text/html": {"schema": {"type": "string"}}}, "description": "the report, one HTML file"}})
-def get_report(scenario_id: ScenarioId, store: StoreDep) -> Response:
+async def get_report(scenario_id: ScenarioId, store: StoreDep, request: Request) -> Response:
     """The disposal report of a stored scenario: one self-contained HTML page (prints to A4 and Letter)."""
-    from app.report import build_report
-
     scenario = _load(store, scenario_id)
     refuse_server_files(scenario, loc=("scenario",))
-    return Response(build_report(scenario), media_type="text/html; charset=utf-8",
+    return Response(await _in_pool(request, "report", _report_html, scenario), media_type="text/html; charset=utf-8",
                     headers={"Content-Disposition": f'inline; filename="idsice-report-{scenario_id[:12]}.html"'})
 
 
 @router.get("/scenarios/{scenario_id}/ephemeris", response_class=Response, responses={
     **_ID_ERRORS, 200: {"content": {m: {"schema": {"type": "string"}} for m in sorted(set(FORMATS.values()))},
                         "description": "the de-orbit trajectory"}})
-def get_ephemeris(
+async def get_ephemeris(
     scenario_id: ScenarioId,
     store: StoreDep,
+    request: Request,
     format: Annotated[Literal["oem", "czml", "csv"], Query(description="oem: CCSDS OEM 2.0 KVN (TEME, UTC); czml: Cesium (FIXED); "
                                                                          "csv: TEME, SI")] = "oem",
 ) -> Response:
     """The de-orbit trajectory of a stored scenario as an ephemeris file."""
     scenario = _load(store, scenario_id)
     refuse_server_files(scenario, loc=("scenario",))
-    return Response(ephemeris_text(scenario, format), media_type=FORMATS[format],
+    return Response(await _in_pool(request, "ephemeris", ephemeris_text, scenario, format), media_type=FORMATS[format],
                     headers={"Content-Disposition": f'attachment; filename="idsice-{scenario_id[:12]}.{_SUFFIX[format]}"'})

@@ -91,6 +91,28 @@ def test_a_slow_deorbit_is_stopped_at_its_budget_naming_the_field(tmp_path):
         assert http.post("/api/v1/sizing", json={}).status_code == 200
 
 
+
+def test_the_compliance_monte_carlo_and_the_report_run_within_the_budget_naming_the_samples(tmp_path):
+    """The disposal routes merged with issue 16 are evaluating routes too: a Monte Carlo of
+    1000 samples (~13 CPU-s) past a 1 s budget is stopped in its worker, and the 422 names
+    compliance.samples (in the body, or in the stored scenario for the report)."""
+    settings = Settings(store_dir=tmp_path / "s", studies_dir=tmp_path / "j", evaluate_workers=1, cpu_budget_s=30.0,
+                        compliance_cpu_budget_s=1.0)
+    scenario = baseline_scenario().to_json_dict()
+    with ThreadServer(create_app(settings)) as srv, httpx.Client(base_url=srv.url, timeout=120) as http:
+        r = http.post("/api/v1/compliance", json=scenario)
+        assert r.status_code == 422, r.text[:300]
+        [item] = r.json()["detail"]
+        assert item["loc"] == ["body", "compliance", "samples"] and item["type"] == "budget_exceeded"
+        assert item["limit"] == "compliance_cpu_budget_s" and "IDSICE_COMPLIANCE_CPU_BUDGET_S" in item["msg"]
+        stored = http.post("/api/v1/scenarios", json=scenario).json()
+        r = http.get(f"/api/v1/scenarios/{stored['id']}/report")
+        assert r.status_code == 422 and r.json()["detail"][0]["path"] == "compliance.samples", r.text[:300]
+        assert srv.app.state.evaluate_pool.stats["killed_budget"] == 2
+        # the ephemeris (one de-orbit, ~0.2 CPU-s) fits the budget, and comes from the pool too
+        r = http.get(f"/api/v1/scenarios/{stored['id']}/ephemeris", params={"format": "csv"})
+        assert r.status_code == 200 and srv.app.state.evaluate_pool.stats["done"] >= 1
+
 def test_health_and_the_dashboard_answer_while_42_slow_requests_run_and_their_work_stops_when_they_leave(tmp_path):
     settings = Settings(store_dir=tmp_path / "s", studies_dir=tmp_path / "j", evaluate_workers=2, cpu_budget_s=120.0)
     with ThreadServer(create_app(settings)) as srv:
