@@ -53,6 +53,14 @@ ADDED |= {f"sizing.frame.{name}" for name in (
 ADDED_NULL = {"deorbit.sail_projected_area_m2", "lifetime.sail_projected_area_m2", "sizing.frame.leak_time_days"}
 #: Outputs whose meaning changed since, with the output that now carries the recorded meaning.
 CHANGED = {"sizing.frame.ok": "sizing.frame.paper_ok"}
+#: Reproduction rows whose arithmetic changed since, with the tolerance they now meet and why.
+REIMPLEMENTED = {
+    # issue 16 steps the averaged phase of many cases together (estimate_lifetimes; one lifetime
+    # is a batch of one): the same RK45 control, its sums in another order. 750.71377 d against
+    # 750.71626 d recorded: 3.3e-6 relative (3.6 min), far inside the phase's 20 m tolerance on
+    # the semi-major axis; the short lifetimes of the baseline still agree to 1e-9.
+    "lifetime_1u_no_sail_days": 1e-5,
+}
 #: Headline numbers compared when NRLMSIS is another build.
 HEADLINES = ("sizing.cd_face_on", "sizing.frame.min_moles", "sizing.max_yaw_torque_eq38_Nm", "attitude.peak_torque_Nm",
              "attitude.energy_J", "deorbit.reentry_s", "deorbit.spread_reentry_s.f107_70", "deorbit.spread_reentry_s.f107_250",
@@ -139,7 +147,7 @@ def test_idsice_reproduce_json_equals_the_golden_rows():
         now = rows[row["key"]]
         assert {k: v for k, v in now.items() if k != "ours"} == {k: v for k, v in row.items() if k != "ours"}, row["key"]
         if same:
-            assert now["ours"] == pytest.approx(row["ours"], rel=1e-9), row["key"]
+            assert now["ours"] == pytest.approx(row["ours"], rel=REIMPLEMENTED.get(row["key"], 1e-9)), row["key"]
         elif row["key"].endswith("_settle_s"):
             assert now["ours"] == pytest.approx(row["ours"], abs=2.0), row["key"]
         else:
