@@ -59,6 +59,7 @@ COST_FIELDS = {
     "track": "deorbit.max_days",
     "lifetime": "deorbit.launch_dates",
     "authority_curve": "spacecraft.sail_count",
+    "failure_table": "spacecraft.sail_count",
     "cd_profile": "environment",
 }
 

@@ -3,6 +3,9 @@
 - ``POST /compliance``: a scenario in, the ``compliance`` part out (the Monte Carlo and the
   failure table; seconds per thousand samples, bounded by ``compliance_samples_max`` and
   ``compliance_sample_years_max``).
+- ``POST /failure-table``: a scenario in, the failure table alone out (every single and double
+  element failure, without the Monte Carlo: the dashboard's redundancy table), in the
+  evaluation pool within ``cpu_budget_s``.
 - ``GET /scenarios/{id}/report``: the self-contained HTML report of a stored scenario
   (:mod:`app.report`; everything computed now, in the request's thread).
 - ``GET /scenarios/{id}/ephemeris?format=oem|czml|csv``: its de-orbit trajectory as a CCSDS
@@ -13,15 +16,16 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Query, Request, Response
+from starlette.concurrency import run_in_threadpool
 
-from app.http import refuse_server_files
-from idsice_core.mission.compliance import evaluate_compliance
+from app.http import ClientGone, client_key, refuse_server_files, wait_or_cancel
+from idsice_core.mission.compliance import evaluate_compliance, evaluate_failure_table
 from idsice_core.mission.ephemeris import FORMATS, ephemeris_text
-from idsice_core.mission.results import ComplianceMonteCarloResults
+from idsice_core.mission.results import ComplianceMonteCarloResults, FailureTableResults
 from idsice_core.mission.scenario import Scenario
 
-from .deps import StoreDep
+from .deps import StoreDep, evaluate_pool
 from .models import NOT_JSON, error_responses
 from .scenarios import ScenarioId, _load
 
@@ -39,6 +43,23 @@ def compliance(scenario: Scenario) -> ComplianceMonteCarloResults:
     verdict per rule, and the failure table (``compliance`` section of the scenario)."""
     refuse_server_files(scenario)
     return evaluate_compliance(scenario)
+
+
+@router.post("/failure-table", response_model=FailureTableResults, responses=_ERRORS)
+async def failure_table(scenario: Scenario, request: Request) -> FailureTableResults:
+    """The failure table alone, without the Monte Carlo: for every single and double element failure
+    its three-axis authority, the area left face-on, the mode still reachable and its lifetime
+    (the rows of ``POST /compliance``'s ``failure_table``)."""
+    refuse_server_files(scenario)
+    pool = evaluate_pool(request.app)
+    if pool is None:
+        return await run_in_threadpool(evaluate_failure_table, scenario)
+    future = pool.submit(client_key(request), evaluate_failure_table, scenario,
+                         budget_s=request.app.state.settings.cpu_budget_s, label="failure_table")
+    await wait_or_cancel(request, [future])
+    if future.cancelled():
+        raise ClientGone()  # cancelled from elsewhere (the server is closing its pool)
+    return future.result()
 
 
 @router.get("/scenarios/{scenario_id}/report", response_class=Response, responses={

@@ -69,7 +69,7 @@ from ..models.lifetime import RULE_5Y_S, RULE_25Y_S
 from ..models.orbit import sail_projected_area_m2
 from . import evaluate as ev
 from .batch import OK, Case, run_chunk
-from .results import ComplianceMonteCarloResults
+from .results import ComplianceMonteCarloResults, FailureTableResults
 from .scenario import FailedElementSpec, Scenario
 from .study import Study
 
@@ -303,19 +303,8 @@ def evaluate_compliance(scenario: Scenario, *, map_chunks: ChunkMapper | None = 
         pairs = [i for i, r in enumerate(rows) if len(r.elements) == 2]
         draws = draw_samples(scenario, attitudes, singles, pairs, row_cases)
         # after the samples: each failure row, then the nominal case, from the epoch without spread
-        fixed = [{**_drag_updates(case, 1.0, 1.0, scenario.environment.f107_scale, c.horizon_years), **_start_updates(scenario, 0.0)}
-                 for case in (*row_cases, attitudes["nominal"])]
-        all_updates = draws.updates + fixed
-        study = monte_carlo_study(scenario)
-        indexed = list(enumerate(all_updates))
-        size = max(1, math.ceil(len(indexed) / max(1, chunks)))
-        work = {k: indexed[k * size:(k + 1) * size] for k in range(math.ceil(len(indexed) / size))}
-        days: list[float | None] = [None] * len(indexed)
-        ok = [False] * len(indexed)
-        for _, chunk_rows in (map_chunks or in_process)(study, work):
-            for row in chunk_rows:
-                days[row["case"]] = row[OUTPUT]
-                ok[row["case"]] = row["status"] == OK
+        days, ok = _lifetimes(scenario, draws.updates + _fixed_updates(scenario, (*row_cases, attitudes["nominal"])),
+                              map_chunks, chunks)
         n = c.samples
         return ev.build(ComplianceMonteCarloResults, "compliance", {
             **statistics(days[:n], ok[:n], draws.cases, scenario),
@@ -323,6 +312,41 @@ def evaluate_compliance(scenario: Scenario, *, map_chunks: ChunkMapper | None = 
             "failure_table": failure_table(scenario, rows, row_cases, days[n:n + len(rows)]),
             "assumptions": assumptions(scenario, attitudes, draws),
         })
+
+
+def _fixed_updates(scenario: Scenario, cases: Iterable[AttitudeCase]) -> list[dict[str, Any]]:
+    """The updates that fly each attitude case from the epoch, without spread."""
+    c = scenario.compliance
+    return [{**_drag_updates(case, 1.0, 1.0, scenario.environment.f107_scale, c.horizon_years), **_start_updates(scenario, 0.0)}
+            for case in cases]
+
+
+def _lifetimes(scenario: Scenario, updates: list[dict[str, Any]], map_chunks: ChunkMapper | None,
+               chunks: int) -> tuple[list[float | None], list[bool]]:
+    """The lifetime (days, None beyond the horizon) and the status of each case, ``updates`` of
+    ``scenario`` run by the batch engine in ``chunks`` chunks."""
+    study = monte_carlo_study(scenario)
+    indexed = list(enumerate(updates))
+    size = max(1, math.ceil(len(indexed) / max(1, chunks)))
+    work = {k: indexed[k * size:(k + 1) * size] for k in range(math.ceil(len(indexed) / size))}
+    days: list[float | None] = [None] * len(indexed)
+    ok = [False] * len(indexed)
+    for _, chunk_rows in (map_chunks or in_process)(study, work):
+        for row in chunk_rows:
+            days[row["case"]] = row[OUTPUT]
+            ok[row["case"]] = row["status"] == OK
+    return days, ok
+
+
+def evaluate_failure_table(scenario: Scenario) -> FailureTableResults:
+    """The failure table alone (the module docstring), without the Monte Carlo: the rows of
+    :func:`evaluate_compliance`'s ``failure_table`` (their lifetimes batched apart from the samples,
+    so within the batch engine's 1e-9 of them)."""
+    with ev._numerics("compliance"):
+        rows = failure_rows(scenario)
+        row_cases = [attitude_case(scenario, "row", row.mode, row.failed) for row in rows]
+        days, _ = _lifetimes(scenario, _fixed_updates(scenario, row_cases), None, 1)
+        return ev.build(FailureTableResults, "compliance", {"failure_table": failure_table(scenario, rows, row_cases, days)})
 
 
 def _shares(lifetimes_s: np.ndarray) -> tuple[int, int]:

@@ -389,6 +389,13 @@ class FailureRowResults(Result):
     rule_25y: bool | None = value("-", "re-entry within 25 years (null: undetermined)")
 
 
+class FailureTableResults(Result):
+    """The failure table alone, without the Monte Carlo (``POST /failure-table``, the dashboard's redundancy table)."""
+
+    failure_table: list[FailureRowResults] = value("-", "every single and double element failure: mode, area, lifetime, rules",
+                                                   "idsice_core.mission.compliance.evaluate_failure_table")
+
+
 class LifetimeHistogramResults(Result):
     """The distribution of the samples' lifetimes, on log-spaced bins."""
 

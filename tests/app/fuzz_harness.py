@@ -83,7 +83,7 @@ COSTLY = {
     "GET /api/v1/scenarios/{scenario_id}/results.csv", "POST /live/sessions/{session_id}/refine",
     "POST /live/sessions/{session_id}/update",
     # the disposal Monte Carlo, the report (every part and the Monte Carlo) and the ephemeris (a Cowell run)
-    "POST /api/v1/compliance", "GET /api/v1/scenarios/{scenario_id}/report", "GET /api/v1/scenarios/{scenario_id}/ephemeris",
+    "POST /api/v1/compliance", "POST /api/v1/failure-table", "GET /api/v1/scenarios/{scenario_id}/report", "GET /api/v1/scenarios/{scenario_id}/ephemeris",
 }
 #: Clamps of :func:`cheap_scenario` (the schema's own bounds are 20000 s, 20000 steps, 60 days, 5000 points).
 CHEAP_ATTITUDE_S = 3000.0

@@ -98,6 +98,16 @@ def test_the_api_report_ephemeris_and_compliance(tmp_path, monkeypatch):
         body = ok.json()
         assert ok.status_code == 200 and body["samples"] == 10 and len(body["failure_table"]) == 36
         assert body["p_5y"] == 1.0 and body["rules"][0]["verdict"] in ("compliant", "inconclusive")
+        # the failure table alone (the dashboard's redundancy table): the Monte Carlo's rows, without it
+        alone = client.post("/api/v1/failure-table", json={"compliance": {"samples": 10}})
+        assert alone.status_code == 200 and list(alone.json()) == ["failure_table"]
+        rows = alone.json()["failure_table"]
+        assert [r["elements"] for r in rows] == [r["elements"] for r in body["failure_table"]]
+        for a, b in zip(rows, body["failure_table"]):
+            assert {k: v for k, v in a.items() if k != "lifetime_days"} == {k: v for k, v in b.items() if k != "lifetime_days"}
+            assert a["lifetime_days"] == pytest.approx(b["lifetime_days"], rel=1e-6)
+        odd = client.post("/api/v1/failure-table", json={"spacecraft": {"sail_count": 3}})
+        assert odd.status_code == 422 and odd.json()["detail"][0]["path"] == "spacecraft.sail_count"
 
 
 def test_the_committed_sample_report_is_whole_and_self_contained():

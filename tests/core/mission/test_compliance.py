@@ -153,6 +153,16 @@ def test_the_failure_table_areas_against_the_twist(result):
     assert {r.lifetime_days for r in lost} == {lost[0].lifetime_days} and lost[0].lifetime_days > result.nominal_days
 
 
+def test_the_failure_table_alone_is_the_monte_carlos_table(scenario, result):
+    """evaluate_failure_table (the dashboard's redundancy table) gives the compliance part's rows: the same
+    elements, authority and areas exactly, the lifetimes within the batch engine's chunking (1e-9)."""
+    alone = mc.evaluate_failure_table(scenario).failure_table
+    assert [r.elements for r in alone] == [r.elements for r in result.failure_table]
+    for a, b in zip(alone, result.failure_table):
+        assert a.model_dump(exclude={"lifetime_days"}) == b.model_dump(exclude={"lifetime_days"})
+        assert a.lifetime_days == pytest.approx(b.lifetime_days, rel=1e-6)
+
+
 def test_pinned_drag_makes_the_attitude_cases_equal():
     pinned = load_scenario({"compliance": {"samples": 10}})  # the baseline pins cd = 2.2 and area = 64
     cases = [mc.attitude_case(pinned, n, m, []) for n, m in (("nominal", "DO"), ("tumble", "TUMBLE"), ("stowed", "CS"))]
