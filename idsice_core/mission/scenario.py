@@ -152,6 +152,24 @@ class Core:
 UNIT_SUFFIXES = (("_deg_s", "_rad_s", math.pi / 180.0), ("_deg", "_rad", math.pi / 180.0), ("_km", "_m", 1e3))
 
 
+#: The unit each suffix of a field name says, as the JSON Schema's ``unit`` of the field (the
+#: dashboard's editor shows it): the longest suffix first; fields named without a unit suffix
+#: but with a unit are listed by name (UNIT_NAMES).
+UNIT_TEXT_SUFFIXES = (
+    ("_mol_per_day", "mol/day"), ("_deg_s", "deg/s"), ("_kg_m3", "kg/m^3"), ("_kgm2", "kg m^2"), ("_m2", "m^2"),
+    ("_mNm", "mN m"), ("_km", "km"), ("_deg", "deg"), ("_kg", "kg"), ("_Pa", "Pa"), ("_rpm", "rpm"), ("_W", "W"),
+    ("_K", "K"), ("_days", "days"), ("_years", "years"), ("_pct", "%"), ("_moles", "mol"), ("_m", "m"), ("_s", "s"),
+)
+UNIT_NAMES = {"f107": "sfu", "f107a": "sfu", "f107_min": "sfu", "f107_max": "sfu", "r": "1/(N m)^2"}
+
+
+def field_unit(field: str) -> str | None:
+    """The unit of scenario field ``field`` from its name (``altitude_km``: km), or None (a pure number)."""
+    if field in UNIT_NAMES:
+        return UNIT_NAMES[field]
+    return next((unit for suffix, unit in UNIT_TEXT_SUFFIXES if field.endswith(suffix)), None)
+
+
 def core_name(field: str, info=None) -> tuple[str, float]:
     """(the model's parameter name, the factor to its unit) of scenario field ``field``."""
     for meta in getattr(info, "metadata", ()) or ():
@@ -743,10 +761,15 @@ def load_scenario(data: dict | str | bytes) -> Scenario:
 
 
 def scenario_json_schema() -> dict:
-    """JSON Schema (draft 2020-12) of the scenario file, as pydantic generates it for validation."""
+    """JSON Schema (draft 2020-12) of the scenario file, as pydantic generates it for validation, with
+    each field's ``unit`` (:func:`field_unit`) for the dashboard's editor."""
     schema = Scenario.model_json_schema(by_alias=True, mode="validation")
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "IDSICE scenario (idsice-scenario/1)"
+    for node in (schema, *schema["$defs"].values()):
+        for name, prop in node.get("properties", {}).items():
+            if field_unit(name):
+                prop["unit"] = field_unit(name)  # an annotation (JSON Schema ignores unknown keywords)
     return schema
 
 

@@ -186,6 +186,26 @@ def test_units_in_field_names():
         assert leaf in DIMENSIONLESS or UNIT.search(path.split(".")[-1]), path
 
 
+def test_the_schema_gives_each_fields_unit_from_its_name():
+    schema = scenario_json_schema()
+    props = {k: v["properties"] for k, v in schema["$defs"].items()}
+    assert props["OrbitSpec"]["perigee_alt_km"]["unit"] == "km"
+    assert props["AttitudeSpec"]["initial_rates_deg_s"]["unit"] == "deg/s"
+    assert props["FrameSpec"]["wall_density_kg_m3"]["unit"] == "kg/m^3"
+    assert props["FrameSpec"]["leak_rate_mol_per_day"]["unit"] == "mol/day"
+    assert props["FrameSpec"]["gas_moles"]["unit"] == "mol"
+    assert props["EnvironmentSpec"]["f107"]["unit"] == "sfu"
+    assert "unit" not in props["SurfaceSpec"]["sigma_n"] and "unit" not in props["SpacecraftSpec"]["sail_count"]
+    for path, _ in _numeric_properties(schema):  # every field with a unit in its name has it in the schema
+        leaf = path.split(".")[-1].replace("[]", "")
+        section = path.split(".")[0]
+        if UNIT.search(leaf) and "." in path and section in SECTIONS:
+            owner = {"lqr": "LqrSpec", "failed_elements": "FailedElementSpec", "solar_cycle": "SolarCycleSpec"}.get(
+                path.split(".")[-2].replace("[]", ""))
+            spec = owner or next(k for k in props if k.lower().startswith(section))
+            assert props[spec][leaf]["unit"], path
+
+
 @pytest.mark.parametrize("section", SECTIONS)
 def test_unknown_field_rejected_in_every_section(section):
     errors = errors_of({section: {"not_a_field": 1}})
