@@ -40,6 +40,13 @@ def store_scenario(scenario: Scenario, store: StoreDep) -> dict:
     return {"id": scenario_id, "url": f"/api/v1/scenarios/{scenario_id}"}
 
 
+@router.post("/validate", response_model=Scenario, response_model_by_alias=True, responses=_BODY_ERRORS)
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Check a scenario without storing or evaluating it: the scenario with every field present, or a
+    422 naming the field at fault (the dashboard's editor asks before it sends an edit)."""
+    return scenario
+
+
 def _load(store, scenario_id: str) -> Scenario:
     try:
         return store.load(scenario_id)

@@ -102,6 +102,15 @@ def test_scenario_schema_is_a_json_schema_the_baseline_meets(client, baseline_js
     assert not jsonschema.Draft202012Validator(schema).is_valid({"attitude": {"duration_s": 1e9}})
 
 
+def test_validate_checks_without_storing(client, baseline_json):
+    ok = client.post("/api/v1/scenarios/validate", json={"orbit": {"perigee_alt_km": 400}})
+    assert ok.status_code == 200 and ok.json()["orbit"]["perigee_alt_km"] == 400 and ok.json()["motor"] == baseline_json["motor"]
+    crossed = client.post("/api/v1/scenarios/validate", json={"orbit": {"perigee_alt_km": 700, "apogee_alt_km": 600}})
+    assert crossed.status_code == 422 and crossed.json()["detail"][0]["path"] == "orbit.apogee_alt_km"
+    high = client.post("/api/v1/scenarios/validate", json={"orbit": {"perigee_alt_km": 1001}})
+    assert high.status_code == 422 and high.json()["detail"][0]["loc"] == ["body", "orbit", "perigee_alt_km"]
+
+
 def test_baseline(client, baseline_json):
     response = client.get(f"{API}/scenarios/baseline")
     assert response.status_code == 200
