@@ -294,6 +294,7 @@
     setPlayback(r.playback);
     const errs = Object.values(r.errors || {});
     if (errs.length) setStatus(errs.join("; "), true);
+    hooks.results.forEach((cb) => cb("update", r));
   }
 
   function renderSizing(r) {
@@ -401,6 +402,7 @@
     drawFrameWindow();
     drawLaunchDates();
     setPlayback(r.playback);
+    hooks.results.forEach((cb) => cb("refine", r));
   }
 
   // ---- plots (uPlot) with CSV / PNG export ------------------------------------------------
@@ -426,7 +428,9 @@
   }
 
   function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null, pointsFrom = null, yLog = false } = {}) {
+    if (hooks.capture) { hooks.capture[key] = { labels, data }; return; }
     const p = plots[key];
+    if (hooks.overlay) ({ labels, data } = hooks.overlay(key, labels, data));
     const names = [xLabel, ...labels];
     const signature = JSON.stringify([names, dashedFrom, pointsFrom, data]);
     if (p.chart && signature === p.signature) return; // same picture: nothing to redraw
@@ -446,6 +450,7 @@
       points: pointsFrom != null && i >= pointsFrom ? { show: true, size: 9 } : { show: false },
       ...(pointsFrom != null && i >= pointsFrom ? { paths: () => null } : {}),
     }))];
+    if (hooks.styleSeries) hooks.styleSeries(series);
     const opts = {
       width, height: 220, series,
       scales: { x: { time: false }, y: yLog ? { distr: 3, log: 10 } : yRange ? { range: yRange } : {} },
@@ -653,14 +658,14 @@
     return new TextDecoder().decode(Uint8Array.from(bin, (c) => c.charCodeAt(0)));
   }
   function shareURL() {
-    const payload = b64urlEncode(JSON.stringify({ scenario: state.scenario, view: state.view }));
+    const payload = b64urlEncode(JSON.stringify({ scenario: state.scenario, view: state.view, ...hooks.shareMembers() }));
     return `${location.origin}${location.pathname}#state=${payload}`;
   }
   function updateShareLink() { $("#share-url").value = shareURL(); }
   function stateFromHash() {
     const m = /#state=([A-Za-z0-9_-]+)/.exec(location.hash);
     if (!m) return null;
-    try { return JSON.parse(b64urlDecode(m[1])); } catch (e) { setStatus("the share link is damaged; showing the baseline", true); return null; }
+    try { return (hooks.shared = JSON.parse(b64urlDecode(m[1]))); } catch (e) { setStatus("the share link is damaged; showing the baseline", true); return null; }
   }
 
   async function applyScenario(candidate, view) {
@@ -830,6 +835,32 @@
     }, VIEWER_CHECK_MS);
   }
 
+  // The hook of static/editor.js and static/compare.js (docs/dashboard.md, "The page's hook"): they
+  // read and write the scenario, hear each answer, add members to the share link and series to plots.
+  const hooks = { results: [], share: {}, shared: null, overlay: null, styleSeries: null, capture: null,
+    shareMembers: () => Object.fromEntries(Object.entries(hooks.share).map(([k, get]) => [k, get()]).filter(([, v]) => v != null)) };
+  window.IDSICE = {
+    getScenario: () => structuredClone(state.scenario),
+    setScenarioField(path, value) { setPath(state.scenario, path, value); stateChanged({ refine: true }); },
+    onResults: (cb) => hooks.results.push(cb), // cb(kind "update" | "refine", answer {part: results})
+    setShareMember(name, get) { hooks.share[name] = get; updateShareLink(); }, // get() -> JSON or null (left out)
+    shared: () => hooks.shared, // the share link's state this page opened with, or null
+    setOverlay(overlay, styleSeries) { Object.assign(hooks, { overlay, styleSeries }); redrawPlots(); },
+    redrawPlots, plotSeries, postJSON, val, F, unit, fmt,
+  };
+  function redrawPlots() { drawAttitudePlots(); drawFig8(); drawFig12(); drawFig14(); drawFrameWindow(); drawLaunchDates(); }
+  // Each plot's {labels, data} for another answer (compare.js's design A): this page's own drawing code, captured.
+  function plotSeries(a) {
+    const saved = [linear, closed, deorbit, fig8, authority, sizing, launches, frameWindow];
+    const has = (part) => (a[part] ? a : null);
+    [linear, closed, deorbit, fig8, authority, sizing, launches, frameWindow] = ["linear_attitude", "attitude", "deorbit",
+      "cd_profile", "authority_curve", "sizing", "lifetime", "frame_window_curve"].map(has);
+    hooks.capture = {};
+    try { redrawPlots(); return hooks.capture; } finally {
+      hooks.capture = null;
+      [linear, closed, deorbit, fig8, authority, sizing, launches, frameWindow] = saved;
+    }
+  }
   window.idsice = { state: () => structuredClone(state), plotCSV, shareURL, seq: () => seq, scenarioSeq: () => scenarioSeq };
   start();
 })();

@@ -18,7 +18,7 @@ from app.server import create_app
 from idsice_core.mission.results import PART_RESULTS, field_catalogue
 
 STATIC = Path(__file__).resolve().parents[2] / "static"
-PAGES = ("dashboard.js", "index.html")
+PAGES = ("dashboard.js", "editor.js", "compare.js", "index.html")
 PATH = re.compile(r"""["'`]((?:%s)\.[A-Za-z0-9_.]+)["'`]""" % "|".join(PART_RESULTS))
 
 
