@@ -13,11 +13,7 @@
   const H = window.IDSICE;
   if (!H) return;
 
-  const el = (tag, props = {}, ...children) => {
-    const e = Object.assign(document.createElement(tag), props);
-    e.append(...children);
-    return e;
-  };
+  const el = H.el;
   // The headline outputs of the table (result fields of GET /api/v1/results/fields).
   const HEADLINES = [
     ["total sail area", "sizing.sail_area_m2"], ["mass", "sizing.total_mass_kg"], ["inertia used", "sizing.inertia_used_kgm2"],

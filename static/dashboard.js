@@ -847,6 +847,7 @@
     shared: () => hooks.shared, // the share link's state this page opened with, or null
     setOverlay(overlay, styleSeries) { Object.assign(hooks, { overlay, styleSeries }); redrawPlots(); },
     redrawPlots, plotSeries, postJSON, val, F, unit, fmt,
+    el: (tag, props = {}, ...children) => { const e = Object.assign(document.createElement(tag), props); e.append(...children); return e; },
   };
   function redrawPlots() { drawAttitudePlots(); drawFig8(); drawFig12(); drawFig14(); drawFrameWindow(); drawLaunchDates(); }
   // Each plot's {labels, data} for another answer (compare.js's design A): this page's own drawing code, captured.

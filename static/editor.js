@@ -17,11 +17,7 @@
   const H = window.IDSICE;
   if (!H) return;
 
-  const el = (tag, props = {}, ...children) => {
-    const e = Object.assign(document.createElement(tag), props);
-    e.append(...children);
-    return e;
-  };
+  const el = H.el;
   const getPath = (obj, path) => path.reduce((o, k) => (o == null ? undefined : o[k]), obj);
   const setPath = (obj, path, value) => {
     let o = obj;
