@@ -110,7 +110,7 @@
     const { node, nullable } = valueSchema(prop);
     const id = `ed-${path.join("-")}`;
     const unit = prop.unit;
-    const label = el("label", { htmlFor: id, textContent: `${prop.title || path[path.length - 1]}${unit ? ` (${unitText(unit)})` : ""}` });
+    const label = el("label", { htmlFor: id, textContent: `${path[path.length - 1]}${unit ? ` (${unitText(unit)})` : ""}` }); // the file's own name
     label.title = `${dotted(path)}${prop.description ? `: ${prop.description}` : ""}`;
     const help = el("small", { className: "ed-help", textContent: prop.description || "" });
     const error = el("div", { className: "ed-error", role: "alert" });
@@ -205,7 +205,7 @@
     } else {
       box.append(el("legend", { textContent: `${title}${nullable ? " (null: the model's defaults)" : ""}`, title: prop.description || node.description || "" }));
     }
-    if (nullable) box.append(nullableObject(path, prop, node));
+    if (nullable) box.append(nullableObject(path, node, box));
     for (const [name, child] of Object.entries(node.properties)) {
       const sub = valueSchema(child);
       if (sub.node.type === "object" && sub.node.properties) {
@@ -219,16 +219,21 @@
     return box;
   }
 
-  // A nullable object (environment.solar_cycle): ticked, its defaults are written and can be edited.
-  function nullableObject(path, prop, node) {
+  // A nullable object (environment.solar_cycle): ticked, its defaults are written and can be
+  // edited; unticked (null), its fields are disabled.
+  function nullableObject(path, node, fieldset) {
     const box = el("input", { type: "checkbox" });
     box.setAttribute("aria-label", `${dotted(path)} set`);
     const row = el("div", { className: "ed-field" }, el("label", {}, box, ` set ${path[path.length - 1]} (unticked: null)`));
+    row.dataset.path = dotted(path);
     const defaults = Object.fromEntries(Object.entries(node.properties).map(([k, p]) => [k, p.default]));
     const field = {
       path, row,
       widget: { read: () => ({ value: box.checked ? (getPath(H.getScenario(), path) || defaults) : null, check: () => null }),
-        write: (v) => { box.checked = v != null; } },
+        write: (v) => {
+          box.checked = v != null;
+          for (const input of fieldset.querySelectorAll("input, select, textarea")) if (input !== box) input.disabled = v == null;
+        } },
       setError(text) { row.dataset.invalid = text ? "1" : ""; row.title = text || ""; },
       invalid: () => row.dataset.invalid === "1",
     };
