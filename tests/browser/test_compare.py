@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import json
+from functools import reduce
 
 import pytest
 
@@ -27,13 +28,7 @@ PLOTS = ["fig9", "fig10", "fig11", "fig12", "fig8", "fig14", "frame", "launch"]
 def _core(scenario) -> dict:
     """The headline outputs of ``scenario`` by the core, by dotted path."""
     answers = {part: ev.evaluate_part(part, scenario).to_json_dict() for part in {p.split(".")[0] for p in HEADLINES}}
-    out = {}
-    for path in HEADLINES:
-        value = answers
-        for k in path.split("."):
-            value = value[k]
-        out[path] = value
-    return out
+    return {path: reduce(lambda o, k: o[k], path.split("."), answers) for path in HEADLINES}
 
 
 def _table(page) -> dict:
