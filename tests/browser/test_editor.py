@@ -138,6 +138,10 @@ def test_bounds_come_from_the_schema_and_a_bad_value_is_not_sent(new_browser, op
     _wait_scenario(dash, "orbit.perigee_alt_km", 400)
     assert error.inner_text() == ""
     assert dash.page.evaluate("() => window.idsice.seq()") > seq
+    # an empty box is "not set": the schema's default, shown
+    _edit(dash, "orbit.perigee_alt_km", "")
+    _wait_scenario(dash, "orbit.perigee_alt_km", prop["default"])
+    assert dash.page.locator("#ed-orbit-perigee_alt_km").input_value() == f"{prop['default']:g}"
 
 
 def test_a_failed_element_reaches_the_scenario_the_attitude_and_the_deorbit(new_browser, open_dashboard):
