@@ -93,6 +93,7 @@
     return { labels: [...labels, ...mine.labels.map((l) => `A: ${l}`)], data: uPlot.join([data, mine.data]) };
   }
   // A's series look like their B counterparts (colour, points), dashed and lighter.
+  const styled = {}; // label -> the dash A's series was drawn with (read by the tests)
   function styleSeries(series) {
     for (const s of series) {
       if (typeof s.label !== "string" || !s.label.startsWith("A: ")) continue;
@@ -101,6 +102,7 @@
       s.dash = twin && twin.dash ? [2, 3] : [7, 4];
       s.width = 1.2;
       if (typeof s.stroke === "string" && /^#[0-9a-f]{6}$/i.test(s.stroke)) s.stroke += "99";
+      styled[s.label] = s.dash;
     }
   }
 
@@ -179,6 +181,7 @@
   }
 
   build();
+  H.compare = { dashOf: (label) => styled[label] || null };
   let restored = false;
   H.onResults((kind, answer) => {
     take(b, answer);

@@ -89,6 +89,9 @@ def test_pin_a_change_the_sail_scale_and_compare_with_the_core(new_browser, open
     col = lambda name: [float(r.split(",")[labels.index(name)]) for r in rows[1:] if r.split(",")[labels.index(name)] != ""]
     assert col("this design (largest axis)") == [pytest.approx(max(core_b["sizing.max_torque_Nm"]), rel=1e-12)]
     assert col("A: this design (largest axis)") == [pytest.approx(max(core_a["sizing.max_torque_Nm"]), rel=1e-12)]
+    # A is dashed: solid twins get long dashes, dashed twins (the linear model of Fig. 9) short ones
+    assert dash.page.evaluate("() => window.IDSICE.compare.dashOf('A: altitude')") == [7, 4]
+    assert dash.page.evaluate("() => window.IDSICE.compare.dashOf('A: roll (linear)')") == [2, 3]
     # the legend shows A's series (uPlot's legend rows)
     legend = dash.page.eval_on_selector_all("#plot-fig12 .u-legend .u-series", "els => els.map((e) => e.textContent)")
     assert any(t.strip().startswith("A: altitude") for t in legend)
