@@ -59,10 +59,12 @@ COST_FIELDS = {
     "track": "deorbit.max_days",
     "lifetime": "deorbit.launch_dates",
     "authority_curve": "spacecraft.sail_count",
+    "failure_table": "spacecraft.sail_count",
     "cd_profile": "environment",
     "compliance": "compliance.samples",
     "report": "compliance.samples",
     "ephemeris": "deorbit.max_days",
+    "failure_table": "spacecraft.sail_count",
 }
 
 

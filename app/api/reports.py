@@ -3,6 +3,9 @@
 - ``POST /compliance``: a scenario in, the ``compliance`` part out (the Monte Carlo and the
   failure table; seconds per thousand samples, bounded by ``compliance_samples_max`` and
   ``compliance_sample_years_max``).
+- ``POST /failure-table``: a scenario in, the failure table alone out (every single and double
+  element failure, without the Monte Carlo: the dashboard's redundancy table), in the
+  evaluation pool within ``cpu_budget_s``.
 - ``GET /scenarios/{id}/report``: the self-contained HTML report of a stored scenario
   (:mod:`app.report`; everything computed now).
 - ``GET /scenarios/{id}/ephemeris?format=oem|czml|csv``: its de-orbit trajectory as a CCSDS
@@ -10,7 +13,7 @@
 
 Each runs in the evaluation pool like every evaluating route (:mod:`app.api.evaluation`):
 within ``compliance_cpu_budget_s`` (the Monte Carlo, the report) or ``cpu_budget_s`` (the
-ephemeris) CPU seconds (past it a 422 names the budget and ``compliance.samples`` or
+failure table, the ephemeris) CPU seconds (past it a 422 names the budget and ``compliance.samples`` or
 ``deorbit.max_days``), round robin across clients, cancelled when
 the client goes.
 """
@@ -24,9 +27,9 @@ from starlette.concurrency import run_in_threadpool
 
 from app.bodies import BoundedBodyRoute
 from app.http import ClientGone, client_key, refuse_server_files, wait_or_cancel
-from idsice_core.mission.compliance import evaluate_compliance
+from idsice_core.mission.compliance import evaluate_compliance, evaluate_failure_table
 from idsice_core.mission.ephemeris import FORMATS, ephemeris_text
-from idsice_core.mission.results import ComplianceMonteCarloResults
+from idsice_core.mission.results import ComplianceMonteCarloResults, FailureTableResults
 from idsice_core.mission.scenario import Scenario
 
 from .deps import StoreDep, evaluate_pool
@@ -42,7 +45,8 @@ _SUFFIX = {"oem": "oem", "czml": "czml", "csv": "csv"}
 
 
 #: The Settings field of each task's CPU-time budget: the Monte Carlo's is larger than a part's.
-_BUDGETS = {"compliance": "compliance_cpu_budget_s", "report": "compliance_cpu_budget_s", "ephemeris": "cpu_budget_s"}
+_BUDGETS = {"compliance": "compliance_cpu_budget_s", "report": "compliance_cpu_budget_s", "ephemeris": "cpu_budget_s",
+            "failure_table": "cpu_budget_s"}
 
 
 async def _in_pool(request: Request, label: str, fn, *args):
@@ -72,6 +76,15 @@ async def compliance(scenario: Scenario, request: Request) -> ComplianceMonteCar
     verdict per rule, and the failure table (``compliance`` section of the scenario)."""
     refuse_server_files(scenario)
     return await _in_pool(request, "compliance", evaluate_compliance, scenario)
+
+
+@router.post("/failure-table", response_model=FailureTableResults, responses=_ERRORS)
+async def failure_table(scenario: Scenario, request: Request) -> FailureTableResults:
+    """The failure table alone, without the Monte Carlo: for every single and double element failure
+    its three-axis authority, the area left face-on, the mode still reachable and its lifetime
+    (the rows of ``POST /compliance``'s ``failure_table``)."""
+    refuse_server_files(scenario)
+    return await _in_pool(request, "failure_table", evaluate_failure_table, scenario)
 
 
 @router.get("/scenarios/{scenario_id}/report", response_class=Response, responses={
