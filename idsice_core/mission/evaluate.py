@@ -58,7 +58,7 @@ from ..models.allocation import StuckElement
 from ..models.atmosphere import SpaceWeather
 from ..models.attitude import AttitudeCase, linear_response, simulate_attitude
 from ..models.environment import cd_face_on_profile, flow_conditions
-from ..models.geometry import Configuration
+from ..models.geometry import Configuration, scaled_inertia_kgm2
 from ..models.lifetime import LifetimeResult, estimate_lifetime, launch_offsets_s, lifetimes_vs_launch
 from ..models.lqr import LqrWeights
 from ..models.motor import Motor
@@ -115,20 +115,29 @@ ProgressCallback = Callable[[str, int, int, "float | None"], None]
 
 
 # --- boundary conversions ------------------------------------------------------------------
+def base_configuration(scenario: Scenario) -> Configuration:
+    """The spacecraft's :class:`Configuration` (SI) at sail scale 1."""
+    with _at("spacecraft"):
+        return Configuration(**scenario.spacecraft.to_core(exclude=("sail_scale", "inertia_override_kgm2")))
+
+
 def configuration(scenario: Scenario) -> Configuration:
     """The spacecraft's :class:`Configuration` (SI), with ``sail_scale`` applied."""
     sc = scenario.spacecraft
+    config = base_configuration(scenario)
     with _at("spacecraft"):
-        config = Configuration(**sc.to_core(exclude=("sail_scale", "inertia_override_kgm2")))
         return config if sc.sail_scale == 1.0 else config.scaled(sc.sail_scale)
 
 
 def inertia_kgm2(scenario: Scenario, config: Configuration | None = None) -> np.ndarray:
-    """Inertia used by the attitude model: the override if given, else Eq. (15), kg m^2."""
-    override = scenario.spacecraft.inertia_override_kgm2
-    if override is not None:
-        return np.array(override, dtype=float)
-    return (config or configuration(scenario)).inertia_kgm2()
+    """Inertia used by the attitude model, kg m^2: Eq. (15) of the scaled design, or the override
+    (given at sail scale 1) times Eq. (15)'s ratio at ``sail_scale``
+    (:func:`~idsice_core.models.geometry.scaled_inertia_kgm2`)."""
+    sc = scenario.spacecraft
+    if sc.inertia_override_kgm2 is None:
+        return (config or configuration(scenario)).inertia_kgm2()
+    with _at("spacecraft", extra={"inertia_kgm2": "inertia_override_kgm2"}):
+        return scaled_inertia_kgm2(sc.inertia_override_kgm2, base_configuration(scenario), sc.sail_scale)
 
 
 def surface_model(scenario: Scenario) -> aero.SurfaceModel:
@@ -343,9 +352,10 @@ def ballistic_data(scenario: Scenario) -> tuple[float, float, float]:
     (``TUMBLE`` too), the stuck elements of ``attitude.failed_elements`` and the flow on a
     circular orbit at the starting perigee (:func:`perigee_alt_m`) at the orbit's epoch.
     Values the scenario gives are used as they are: with ``cd`` and ``area_m2`` both given
-    (the paper's baseline pins 2.2 and 64 m^2) the model is not used, so neither the mode nor
+    (Table 3's 2.2 and 64 m^2) the model is not used, so neither the mode nor
     the stuck elements change the drag; with ``cd`` alone given the model supplies only the
-    reference area, which the stuck elements do not change; with ``area_m2`` alone given the
+    reference area, which the stuck elements do not change (the paper's baseline: Cd = 2.2 on the
+    sails' n l w + a^2, 64.01 m^2 at sail scale 1, so the sail scale moves the re-entry); with ``area_m2`` alone given the
     model's Cd (its Cd A over its reference area) carries the mode and the stuck elements.
     :func:`attitude_assumption` says which.
     """
@@ -480,6 +490,7 @@ def sizing_results(scenario: Scenario, config: Configuration, surface: aero.Surf
         "inertia_geometry_kgm2": config.inertia_kgm2(),
         "inertia_used_kgm2": inertia_kgm2(scenario, config),
         "total_mass_kg": config.total_mass_kg,
+        "sail_mass_each_kg": config.sail_mass_each_kg,
         "sail_area_m2": config.total_sail_area_m2,
         "sail_area_each_m2": config.sail_area_m2,
         "sail_length_m": config.sail_length_m,

@@ -150,9 +150,12 @@ class SizingResults(Result):
     """Mass, inertia, area, Cd, torque authority and the frame check."""
 
     inertia_geometry_kgm2: Vector3 = value("kg m^2", "principal moments from the geometry", "Eq. (15)", components=INERTIA)
-    inertia_used_kgm2: Vector3 = value("kg m^2", "principal moments used by the attitude model: the override if set, else Eq. (15)",
-                                       "Eq. (15), Table 1", components=INERTIA)
+    inertia_used_kgm2: Vector3 = value(
+        "kg m^2", "principal moments used by the attitude model: the override (given at sail scale 1) times Eq. (15)'s ratio "
+        "tr I(sail_scale) / tr I(1) if set, else Eq. (15)", "Eq. (15), Table 1", components=INERTIA)
     total_mass_kg: float = value("kg", "total mass m1 + 2n m2 + n m3 + m4", "section 3.1")
+    sail_mass_each_kg: float = value("kg", "mass of one sail m3: spacecraft.sail_mass_kg if pinned, else the film's areal density "
+                                           "x l w", "section 3.1; Kapton HN datasheet H-38492")
     sail_area_m2: float = value("m^2", "area of all sails, n l w", "section 3.1")
     sail_area_each_m2: float = value("m^2", "area of one sail, l w", "section 3.1")
     sail_length_m: float = value("m", "sail length l (after sail_scale)", "section 3.1, Fig. 14")

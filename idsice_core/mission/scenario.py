@@ -6,11 +6,14 @@ their JSON types (``true`` is not 1, ``"1.5"`` is not 1.5, a number is not a dat
 omitted field takes the value of the paper's baseline (Qu, Xu, Luo 2019):
 
 - spacecraft: the section 3.1 design, with Table 1's inertia as an override
-  (Jx, Jy, Jz = 1.93, 1.55, 0.39 kg m^2; Eq. 15 does not reproduce it, physics.md section 2);
+  (Jx, Jy, Jz = 1.93, 1.55, 0.39 kg m^2; Eq. 15 does not reproduce it, physics.md section 2),
+  scaled with the sails by Eq. 15's ratio; each sail weighs its film (Kapton HN, 7.5 um:
+  0.01065 kg/m^2, the paper's simulation takes 0);
 - attitude: Table 1 (500 km, Euler angles 1 deg, rates 0.001 deg/s) and the section 4.1 LQR
   weights (Q = (180/pi)^2 on the angles, R = 1e12);
 - motor: Table 2 (0.36 W, 34 rpm, 23.52 mN m);
-- orbit and deorbit: Table 3 (2 kg, 64 m^2, 685 x 330 km, 9 deg) with the paper's Cd = 2.2;
+- orbit and deorbit: Table 3 (2 kg, 685 x 330 km, 9 deg) with the paper's Cd = 2.2, the area
+  from the sails (n l w + a^2 = 64.01 m^2 at sail scale 1, Table 3's 64 m^2 plus the 1U face);
 - environment: F10.7 = F10.7a = 150 sfu, Ap = 4 (moderate activity, quiet field), NRLMSIS 2.1,
   epoch 2019-01-01T00:00Z (the paper gives none) at latitude = longitude = 0.
 
@@ -63,7 +66,6 @@ from ..models.lifetime import DEFAULT_HORIZON_S, DEFAULT_LAUNCH_DATES, DEFAULT_L
 from ..models.lqr import LqrWeights
 from ..models.motor import MIN_RATED_SPEED_RPM, Motor
 from ..models.orbit import (
-    PAPER_TABLE3_AREA_M2,
     PAPER_TABLE3_CD,
     PAPER_TABLE3_ELEMENTS,
     PAPER_TABLE3_MASS_KG,
@@ -223,7 +225,13 @@ class SpacecraftSpec(_Section):
     sail_count: Annotated[Integer, Core("n_sails")] = Field(_CONFIG.n_sails, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
     sail_length_m: Number = Field(_CONFIG.sail_length_m, gt=1e-3, le=100.0, description="sail length l along z_b, m")
     sail_width_m: Number = Field(_CONFIG.sail_width_m, gt=1e-3, le=100.0, description="sail width w along y_b, m")
-    sail_mass_kg: Number = Field(_CONFIG.sail_mass_kg, ge=0.0, le=100.0, description="mass of one sail m3, kg")
+    sail_mass_kg: OptionalNumber = Field(
+        _CONFIG.sail_mass_kg, ge=0.0, le=100.0,
+        description="mass of one sail m3, kg; null = sail_areal_density_kg_m2 x the sail's area (so it follows sail_scale)")
+    sail_areal_density_kg_m2: Number = Field(
+        _CONFIG.sail_areal_density_kg_m2, ge=0.0, le=1.0,
+        description="mass per area of the sail film, kg/m^2, where sail_mass_kg is null (default 0.01065: Kapton HN 30HN, "
+                    "7.5 um at 1420 kg/m^3, DuPont datasheet H-38492)")
     element_mass_kg: Number = Field(_CONFIG.element_mass_kg, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
     frame_mass_kg: Number = Field(_CONFIG.frame_mass_kg, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
     sail_scale: Number = Field(
@@ -232,7 +240,8 @@ class SpacecraftSpec(_Section):
     )
     inertia_override_kgm2: Annotated[tuple[Inertia, Inertia, Inertia] | None, Core("inertia_kgm2")] = Field(
         tuple(float(j) for j in PAPER_TABLE1_INERTIA_KGM2),
-        description="[Jx, Jy, Jz] used by the attitude model instead of Eq. (15); null = from geometry. Baseline: Table 1",
+        description="[Jx, Jy, Jz] at sail_scale 1, used by the attitude model instead of Eq. (15), times Eq. (15)'s ratio "
+                    "tr I(sail_scale) / tr I(1) at another sail scale; null = from geometry. Baseline: Table 1",
     )
 
 
@@ -560,8 +569,9 @@ class DeorbitSpec(_Section):
         description="drag coefficient, used as given; null = from the free-molecular model (Eq. 28) in the mode, with "
                     "attitude.failed_elements")
     area_m2: OptionalNumber = Field(
-        PAPER_TABLE3_AREA_M2, gt=0.0, le=1e4,
-        description="drag reference area, m^2, used as given; null = from geometry and mode (n l w + a^2 deployed)")
+        None, gt=0.0, le=1e4,
+        description="drag reference area, m^2, used as given; null = from geometry and mode (n l w + a^2 deployed: 64.01 m^2 "
+                    "for the paper's design, Table 3's 64 m^2 of sails plus the 1U face; it follows spacecraft.sail_scale)")
     end_alt_km: Number = Field(_END_ALT_M / 1e3, ge=80.0, le=200.0, description="altitude counted as re-entry, km")
     max_days: Annotated[Number, Core("max_duration_s", 86400.0)] = Field(30.0, gt=0.0, le=LIMITS["deorbit_max_days_max"], description="longest propagation, days")
     series_points: Integer = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
@@ -691,9 +701,10 @@ def baseline_scenario() -> Scenario:
     return Scenario(
         name="Paper baseline (Qu, Xu, Luo 2019)",
         description=(
-            "Tables 1-3 of Qu, Xu, Luo (2019): 1U CubeSat with four 2 m x 8 m sails, Table 1 inertia, "
-            "attitude control at 500 km, Table 2 motor, de-orbit from 685 x 330 km at 9 deg with "
-            "Cd = 2.2 and 64 m^2; NRLMSIS 2.1 with F10.7 = F10.7a = 150, Ap = 4 at 2019-01-01T00:00Z."
+            "Tables 1-3 of Qu, Xu, Luo (2019): 1U CubeSat with four 2 m x 8 m sails of 7.5 um Kapton film, "
+            "Table 1 inertia (scaled with the sails), attitude control at 500 km, Table 2 motor, de-orbit of "
+            "2 kg from 685 x 330 km at 9 deg with Cd = 2.2 on the sails' area (64 m^2 and the 1U face); "
+            "NRLMSIS 2.1 with F10.7 = F10.7a = 150, Ap = 4 at 2019-01-01T00:00Z."
         ),
     )
 

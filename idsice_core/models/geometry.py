@@ -5,7 +5,10 @@ of the CubeSat, sail i spanning z in [-l/2, l/2], element 1 at z = +l/2 and elem
 z = -l/2. Defaults are the paper's design (section 3.1): a 1U CubeSat (a = 0.1 m) and four
 2 m x 8 m sails. The paper's masses total 2 kg (Table 3) without a breakdown; the defaults
 split them as m1 = 1.33 kg (1U), m2 = 0.0125 kg per element (an OT-16GA030PA-115 stepper
-motor with bracket), m3 = 0 (as in the paper's simulation) and m4 = 0.57 kg for the frame.
+motor with bracket) and m4 = 0.57 kg for the frame. The paper's simulation takes the sails'
+mass m3 as 0; here a sail weighs its film, :data:`SAIL_FILM_AREAL_DENSITY_KG_M2` times its
+area l w (0.170 kg for a 2 m x 8 m sail), unless ``sail_mass_kg`` pins it, so bigger sails
+weigh more.
 """
 
 from __future__ import annotations
@@ -31,6 +34,13 @@ class Mode(str, Enum):
 #: Largest number of sails accepted (keeps the loads arrays and the UI sane).
 MAX_SAILS = 64
 
+#: Density of the sail film, kg/m^3: polyimide, DuPont Kapton HN (datasheet H-38492), as the frame's wall.
+SAIL_FILM_DENSITY_KG_M3 = 1420.0
+#: Thickness of the sail film, m: Kapton HN's thinnest standard gauge, 30HN (0.3 mil, 7.5 um; datasheet H-38492).
+SAIL_FILM_THICKNESS_M = 7.5e-6
+#: Areal density of the sail film, kg/m^2: 1420 kg/m^3 x 7.5 um = 0.01065 (aluminising and seams neglected).
+SAIL_FILM_AREAL_DENSITY_KG_M2 = SAIL_FILM_DENSITY_KG_M3 * SAIL_FILM_THICKNESS_M
+
 
 @dataclass(frozen=True)
 class Configuration:
@@ -38,7 +48,8 @@ class Configuration:
 
     n_sails: even, >= 2. cubesat_edge_m: a. sail_length_m: l (along z_b).
     sail_width_m: w (along y_b). cubesat_mass_kg: m1. element_mass_kg: m2, per element.
-    sail_mass_kg: m3, per sail. frame_mass_kg: m4.
+    sail_mass_kg: m3, per sail, or None: the film's, sail_areal_density_kg_m2 x l w
+    (:attr:`sail_mass_each_kg`). frame_mass_kg: m4.
     """
 
     n_sails: int = 4
@@ -47,8 +58,9 @@ class Configuration:
     sail_width_m: float = 2.0
     cubesat_mass_kg: float = 1.33
     element_mass_kg: float = 0.0125
-    sail_mass_kg: float = 0.0
+    sail_mass_kg: float | None = None
     frame_mass_kg: float = 0.57
+    sail_areal_density_kg_m2: float = SAIL_FILM_AREAL_DENSITY_KG_M2
 
     def __post_init__(self) -> None:
         n = self.n_sails
@@ -59,7 +71,9 @@ class Configuration:
         check_range("sail_width_m", self.sail_width_m, 0.0, 1000.0, low_inclusive=False, unit="m", error=ConfigurationError)
         check_positive("cubesat_mass_kg", self.cubesat_mass_kg, unit="kg", error=ConfigurationError)
         check_non_negative("element_mass_kg", self.element_mass_kg, unit="kg", error=ConfigurationError)
-        check_non_negative("sail_mass_kg", self.sail_mass_kg, unit="kg", error=ConfigurationError)
+        if self.sail_mass_kg is not None:
+            check_non_negative("sail_mass_kg", self.sail_mass_kg, unit="kg", error=ConfigurationError)
+        check_range("sail_areal_density_kg_m2", self.sail_areal_density_kg_m2, 0.0, 1.0, unit="kg/m^2", error=ConfigurationError)
         check_non_negative("frame_mass_kg", self.frame_mass_kg, unit="kg", error=ConfigurationError)
 
     # --- layout -------------------------------------------------------------------------
@@ -106,15 +120,22 @@ class Configuration:
         return self.cubesat_edge_m + self.n_sails * self.sail_width_m
 
     @property
+    def sail_mass_each_kg(self) -> float:
+        """m3, the mass of one sail, kg: ``sail_mass_kg`` if pinned, else the film's areal density x l w."""
+        if self.sail_mass_kg is not None:
+            return float(self.sail_mass_kg)
+        return self.sail_areal_density_kg_m2 * self.sail_area_m2
+
+    @property
     def total_mass_kg(self) -> float:
         """m1 + 2n m2 + n m3 + m4, kg."""
-        return self.cubesat_mass_kg + self.n_elements * self.element_mass_kg + self.n_sails * self.sail_mass_kg + self.frame_mass_kg
+        return self.cubesat_mass_kg + self.n_elements * self.element_mass_kg + self.n_sails * self.sail_mass_each_kg + self.frame_mass_kg
 
     # --- inertia --------------------------------------------------------------------------
     def inertia_kgm2(self) -> np.ndarray:
         """Principal moments [Jx, Jy, Jz] about the centre of mass, kg m^2, Eq. (15)."""
         a, l, w, n = self.cubesat_edge_m, self.sail_length_m, self.sail_width_m, self.n_sails
-        m1, m2, m3, m4 = self.cubesat_mass_kg, self.element_mass_kg, self.sail_mass_kg, self.frame_mass_kg
+        m1, m2, m3, m4 = self.cubesat_mass_kg, self.element_mass_kg, self.sail_mass_each_kg, self.frame_mass_kg
         k = np.arange(1, n // 2 + 1)
         # Eq. (15): S = sum_k (m2 + m3/2) (a + (2k - 1) w)^2
         s_sum = float(np.sum((m2 + m3 / 2) * (a + (2 * k - 1) * w) ** 2))
@@ -142,7 +163,8 @@ class Configuration:
     def scaled(self, scale: float) -> "Configuration":
         """The same design with sail length and width multiplied by sqrt(scale).
 
-        ``scale`` multiplies the sail area, keeping the aspect ratio (Fig. 14's sail scale).
+        ``scale`` multiplies the sail area, keeping the aspect ratio (Fig. 14's sail scale). A
+        sail mass given by the film's areal density follows the area; a pinned ``sail_mass_kg`` stays.
         """
         from dataclasses import replace
 
@@ -153,3 +175,21 @@ class Configuration:
 
 #: Inertia of the paper's Table 1, kg m^2, which the baseline scenario uses as an override.
 PAPER_TABLE1_INERTIA_KGM2 = np.array([1.93, 1.55, 0.39])
+
+
+def scaled_inertia_kgm2(inertia_kgm2, base: Configuration, scale: float) -> np.ndarray:
+    """An inertia given for ``base`` (e.g. Table 1's), carried to the sails scaled by ``scale``, kg m^2.
+
+    J(scale) = J * tr I15(base.scaled(scale)) / tr I15(base), with I15 the principal moments of
+    Eq. (15) (:meth:`Configuration.inertia_kgm2`): the ratio of the geometry's sum of moments,
+    2 int r^2 dm, one factor for the three axes. One factor keeps the given inertia's shape: Table 1
+    is close to the triangle inequality's edge (Jx = 1.93 against Jy + Jz = 1.94 kg m^2), and
+    Eq. (15)'s ratio axis by axis breaks it at scale 0.25 (Jx = 0.4901 > 0.4886). ``scale`` 1 gives
+    ``inertia_kgm2`` itself.
+    """
+    scale = float(check_positive("sail_scale", scale, error=ConfigurationError))
+    given = np.asarray(inertia_kgm2, dtype=float)
+    if scale == 1.0:
+        return given.copy()
+    ratio = float(np.sum(base.scaled(scale).inertia_kgm2()) / np.sum(base.inertia_kgm2()))
+    return given * ratio

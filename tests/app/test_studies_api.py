@@ -124,7 +124,7 @@ def test_post_starts_a_job_and_results_match_single_evaluation(client):
         assert row["status"] == ref["status"] and row["error"] == ref["error"]
         if ref["status"] == "ok":
             assert abs(row["deorbit.reentry_s"] / ref["deorbit.reentry_s"] - 1.0) < 5e-3
-            assert row["sizing.total_mass_kg"] == ref["sizing.total_mass_kg"] == 2.0
+            assert row["sizing.total_mass_kg"] == ref["sizing.total_mass_kg"] == pytest.approx(2.0 + 4 * 1420 * 7.5e-6 * 16.0, rel=1e-12)
         else:
             assert row["orbit.perigee_alt_km"] == 700.0 and row["deorbit.reentry_s"] is None
 

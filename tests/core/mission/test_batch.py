@@ -53,9 +53,9 @@ def test_batched_sizing_equals_single_evaluation_to_1e_9():
                 else:
                     assert b[name] == s[name], name
         if "sizing.total_mass_kg" in outputs:
-            # and the closed forms: m1 + 2n m2 + m4 = 1.33 + 8 * 0.0125 + 0.57; n l w
+            # and the closed forms: m1 + 2n m2 + n m3 + m4 = 1.33 + 8 * 0.0125 + 4 * 0.01065 * 12 + 0.57; n l w
             for row in batch:
-                assert row["sizing.total_mass_kg"] == pytest.approx(2.0, rel=1e-15)
+                assert row["sizing.total_mass_kg"] == pytest.approx(2.0 + 4 * 1420 * 7.5e-6 * 12.0, rel=1e-14)
                 assert row["sizing.sail_area_m2"] == pytest.approx(4 * 6.0 * 2.0, rel=1e-15)
                 assert 2.0 < row["sizing.cd_face_on"] < 2.6  # Eq. (28) near 2.2 in LEO (Fig. 8)
 

@@ -154,6 +154,6 @@ def test_the_failure_table_areas_against_the_twist(result):
 
 
 def test_pinned_drag_makes_the_attitude_cases_equal():
-    pinned = load_scenario({"compliance": {"samples": 10}})  # the baseline pins cd = 2.2 and area = 64
+    pinned = load_scenario({"compliance": {"samples": 10}, "deorbit": {"area_m2": 64.0}})  # Table 3: cd = 2.2 and area = 64
     cases = [mc.attitude_case(pinned, n, m, []) for n, m in (("nominal", "DO"), ("tumble", "TUMBLE"), ("stowed", "CS"))]
     assert {(c.cd, c.area_m2) for c in cases} == {(2.2, 64.0)}

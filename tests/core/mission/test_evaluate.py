@@ -30,23 +30,46 @@ def baseline_sizing():
 
 # --- sizing -----------------------------------------------------------------------------------
 def test_sizing_mass_and_area_are_the_papers(baseline_sizing):
-    assert baseline_sizing["total_mass_kg"] == pytest.approx(2.0, abs=1e-12)  # Table 3
+    # Table 3's 2 kg with the paper's massless sails, plus four sails of 7.5 um Kapton film (1420 kg/m^3 x 16 m^2 each)
+    assert baseline_sizing["sail_mass_each_kg"] == pytest.approx(1420 * 7.5e-6 * 16.0, rel=1e-12)
+    assert baseline_sizing["total_mass_kg"] == pytest.approx(2.0 + 4 * 1420 * 7.5e-6 * 16.0, rel=1e-12)
     assert baseline_sizing["sail_area_m2"] == 64.0  # Table 3 / section 5.2: 4 x 8 m x 2 m
     assert baseline_sizing["sail_area_each_m2"] == 16.0
 
 
 def test_sizing_inertia_eq15_and_override(baseline_sizing):
     a, l, w, n = 0.1, 8.0, 2.0, 4
-    m1, m2, m4 = 1.33, 0.0125, 0.57
-    s_sum = m2 * ((a + w) ** 2 + (a + 3 * w) ** 2)  # Eq. (15) with m3 = 0, k = 1, 2
-    jx = m1 * a * a / 6 + s_sum + n * m2 * l * l / 2 + m4 * (l * l + (a + n * w) ** 2) / 12
-    jy = m1 * a * a / 6 + n * m2 * l * l / 2 + m4 * l * l / 12
-    jz = m1 * a * a / 6 + s_sum + m4 * (a + n * w) ** 2 / 12
+    m1, m2, m3, m4 = 1.33, 0.0125, 1420 * 7.5e-6 * l * w, 0.57
+    s_sum = (m2 + m3 / 2) * ((a + w) ** 2 + (a + 3 * w) ** 2)  # Eq. (15), k = 1, 2
+    jx = m1 * a * a / 6 + s_sum + n * m2 * l * l / 2 + n * m3 * (l * l + w * w) / 12 + m4 * (l * l + (a + n * w) ** 2) / 12
+    jy = m1 * a * a / 6 + n * m2 * l * l / 2 + n * m3 * l * l / 12 + m4 * l * l / 12
+    jz = m1 * a * a / 6 + s_sum + n * m3 * w * w / 12 + m4 * (a + n * w) ** 2 / 12
     assert baseline_sizing["inertia_geometry_kgm2"] == pytest.approx([jx, jy, jz], rel=1e-12)
     assert baseline_sizing["inertia_used_kgm2"] == [1.93, 1.55, 0.39]  # Table 1 override
     no_override = baseline_scenario().model_copy(update={
         "spacecraft": baseline_scenario().spacecraft.model_copy(update={"inertia_override_kgm2": None})})
     assert ev.evaluate_sizing(no_override).to_json_dict()["inertia_used_kgm2"] == pytest.approx([jx, jy, jz], rel=1e-12)
+
+
+def test_the_override_follows_the_sail_scale_by_eq15s_ratio():
+    """Table 1 at sail scale 1; at scale k, Table 1 x tr I15(k) / tr I15(1), the sails' film mass following the area."""
+    a, n = 0.1, 4
+    m1, m2, m4 = 1.33, 0.0125, 0.57
+
+    def eq15_sum(k):  # Jx + Jy + Jz of Eq. (15) at sail scale k (aspect ratio kept)
+        l, w = 8.0 * math.sqrt(k), 2.0 * math.sqrt(k)
+        m3 = 1420 * 7.5e-6 * l * w
+        s_sum = (m2 + m3 / 2) * ((a + w) ** 2 + (a + 3 * w) ** 2)
+        jx = m1 * a * a / 6 + s_sum + n * m2 * l * l / 2 + n * m3 * (l * l + w * w) / 12 + m4 * (l * l + (a + n * w) ** 2) / 12
+        jy = m1 * a * a / 6 + n * m2 * l * l / 2 + n * m3 * l * l / 12 + m4 * l * l / 12
+        jz = m1 * a * a / 6 + s_sum + n * m3 * w * w / 12 + m4 * (a + n * w) ** 2 / 12
+        return jx + jy + jz
+
+    for k in (0.25, 2.0, 4.0):
+        scaled = load_scenario({"spacecraft": {"sail_scale": k}})
+        used = ev.evaluate_sizing(scaled).to_json_dict()["inertia_used_kgm2"]
+        assert used == pytest.approx([j * eq15_sum(k) / eq15_sum(1.0) for j in (1.93, 1.55, 0.39)], rel=1e-12)
+        assert list(ev.attitude_case(scaled).inertia_kgm2) == used
 
 
 def test_sizing_cd_face_on_matches_eq28_limit_and_paper(baseline_sizing):
@@ -325,7 +348,8 @@ def baseline_deorbit():
 
 def test_deorbit_table3(baseline_deorbit):
     d = baseline_deorbit
-    assert (d["mass_kg"], d["cd"], d["area_m2"]) == (2.0, 2.2, 64.0)  # Table 3 and the paper's Cd
+    # Table 3's mass and the paper's Cd pinned; the area the sails' n l w + a^2 (Table 3's 64 m^2 of sail and the 1U face)
+    assert (d["mass_kg"], d["cd"], d["area_m2"]) == (2.0, 2.2, 64.01)
     assert d["reentered"] and 2 * 3600 <= d["reentry_s"] <= 4 * 3600  # "within 3 hours" (3.3 h at F10.7 = 150)
     spread = d["spread_reentry_s"]
     assert spread["f107_70"] > spread["f107_150"] > spread["f107_250"]
@@ -341,7 +365,7 @@ def test_deorbit_ballistic_data_from_the_model_match_eq28():
     """cd/area null: DO sails face-on (Eq. 28) plus the cube's face, n l w + a^2."""
     modelled = ev.evaluate_deorbit(load_scenario({"deorbit": {"cd": None, "area_m2": None, "mass_kg": None, "max_days": 0.01}})).to_json_dict()
     assert modelled["area_m2"] == pytest.approx(64.0 + 0.01, rel=1e-12)
-    assert modelled["mass_kg"] == pytest.approx(2.0, abs=1e-12)
+    assert modelled["mass_kg"] == pytest.approx(2.0 + 4 * 1420 * 7.5e-6 * 16.0, rel=1e-12)  # with the sails' film
     face_on = ev.evaluate_sizing(load_scenario({"attitude": {"altitude_km": 330.0}})).to_json_dict()["cd_face_on"]
     assert modelled["cd"] == pytest.approx(face_on, rel=2e-3)  # the cube is 0.016 % of the area
     assert not modelled["reentered"] and modelled["reentry_s"] is None and "days" in modelled["message"]
@@ -371,15 +395,19 @@ _STUCK_90 = {"failed_elements": [{"sail": 0, "element": 1, "stuck_deg": 90.0}]}
 _MODEL = {"cd": None, "area_m2": None}
 
 
-def test_pinned_cd_and_area_are_used_as_given_and_say_so(baseline_deorbit):
-    for deorbit in (ev.evaluate_deorbit(load_scenario({"attitude": _STUCK_90})).to_json_dict(), baseline_deorbit):
+_TABLE3 = {"deorbit": {"area_m2": 64.0}}  # Table 3 as the paper states it: 2 kg, Cd 2.2 and 64 m^2, all pinned
+
+
+def test_pinned_cd_and_area_are_used_as_given_and_say_so():
+    table3 = ev.evaluate_deorbit(load_scenario(_TABLE3)).to_json_dict()
+    for deorbit in (ev.evaluate_deorbit(load_scenario({**_TABLE3, "attitude": _STUCK_90})).to_json_dict(), table3):
         assert deorbit["cd_area_m2"] == pytest.approx(2.2 * 64.0, rel=1e-15) and deorbit["sail_projected_area_m2"] is None
         assert deorbit["attitude_assumption"].startswith(
             "DO: every sail face-on; Cd and area pinned by the scenario (cd = 2.2, area_m2 = 64): the model is not used")
-    stuck = ev.evaluate_deorbit(load_scenario({"attitude": _STUCK_90})).to_json_dict()
-    assert stuck["reentry_s"] == baseline_deorbit["reentry_s"]
+    stuck = ev.evaluate_deorbit(load_scenario({**_TABLE3, "attitude": _STUCK_90})).to_json_dict()
+    assert stuck["reentry_s"] == table3["reentry_s"]
     assert stuck["attitude_assumption"].endswith("and the 1 stuck element (sail 0 element 1 at 90 deg) is not applied")
-    life = ev.evaluate_lifetime(load_scenario({"attitude": _STUCK_90})).to_json_dict()
+    life = ev.evaluate_lifetime(load_scenario({**_TABLE3, "attitude": _STUCK_90})).to_json_dict()
     assert life["attitude_assumption"] == stuck["attitude_assumption"] and life["cd_area_m2"] == stuck["cd_area_m2"]
 
 
@@ -403,7 +431,7 @@ def test_one_pinned_value_carries_the_stuck_elements_only_through_the_models_cd(
     def drag(deorbit, attitude=None):
         return ev.evaluate_deorbit(load_scenario({"deorbit": {**deorbit, "max_days": 0.01}, "attitude": attitude or {}})).to_json_dict()
 
-    area_pinned, area_pinned_stuck = drag({"cd": None}), drag({"cd": None}, _STUCK_90)
+    area_pinned, area_pinned_stuck = drag({"cd": None, "area_m2": 64.0}), drag({"cd": None, "area_m2": 64.0}, _STUCK_90)
     model, model_stuck = drag(_MODEL), drag(_MODEL, _STUCK_90)
     # area pinned: the model's Cd carries the stuck element, in the model's proportion
     assert area_pinned_stuck["cd_area_m2"] / area_pinned["cd_area_m2"] == pytest.approx(

@@ -58,16 +58,18 @@ def test_baseline_is_table2_motor():
 def test_baseline_is_table3_deorbit_case():
     s = baseline_scenario()
     assert (s.orbit.apogee_alt_km, s.orbit.perigee_alt_km, s.orbit.inclination_deg) == (685.0, 330.0, 9.0)
-    assert (s.deorbit.mass_kg, s.deorbit.area_m2, s.deorbit.cd, s.deorbit.mode) == (2.0, 64.0, 2.2, "DO")
-    assert s.deorbit.area_m2 / s.deorbit.mass_kg == 32.0  # the paper's area-to-mass ratio
+    # Table 3's mass and Cd pinned; the area null: from the sails (n l w + a^2), so that it follows the sail scale
+    assert (s.deorbit.mass_kg, s.deorbit.area_m2, s.deorbit.cd, s.deorbit.mode) == (2.0, None, 2.2, "DO")
 
 
 def test_baseline_geometry_is_section_3_1_design():
     sc = baseline_scenario().spacecraft
     assert (sc.sail_count, sc.sail_length_m, sc.sail_width_m, sc.cubesat_edge_m) == (4, 8.0, 2.0, 0.1)
-    # the paper's 2 kg total (Table 3) from the documented split m1 + 2n m2 + n m3 + m4
-    total = sc.cubesat_mass_kg + 2 * sc.sail_count * sc.element_mass_kg + sc.sail_count * sc.sail_mass_kg + sc.frame_mass_kg
+    # the paper's 2 kg total (Table 3) from the documented split m1 + 2n m2 + m4, with massless sails (m3 = 0) as in
+    # its simulation; here each sail weighs its film (sail_mass_kg null: 0.01065 kg/m^2 x 16 m^2)
+    total = sc.cubesat_mass_kg + 2 * sc.sail_count * sc.element_mass_kg + sc.frame_mass_kg
     assert total == pytest.approx(2.0, abs=1e-12)
+    assert sc.sail_mass_kg is None and sc.sail_areal_density_kg_m2 == pytest.approx(1420 * 7.5e-6, rel=1e-12)
 
 
 def test_default_environment():

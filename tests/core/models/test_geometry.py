@@ -27,7 +27,7 @@ def _independent_inertia(c: Configuration) -> np.ndarray:
     mass.append(np.full(c.n_elements, c.element_mass_kg))
     # sails: thin plates w x l centred on each sail line
     for y in c.sail_centres_y_m:
-        p, m = _plate_points(y - c.sail_width_m / 2, y + c.sail_width_m / 2, -c.sail_length_m / 2, c.sail_length_m / 2, c.sail_mass_kg)
+        p, m = _plate_points(y - c.sail_width_m / 2, y + c.sail_width_m / 2, -c.sail_length_m / 2, c.sail_length_m / 2, c.sail_mass_each_kg)
         pos.append(p)
         mass.append(m)
     # frame: Eq. (15) treats it as a uniform plate (a + n w) x l
@@ -60,7 +60,10 @@ def test_paper_defaults():
     c = Configuration()
     assert c.n_sails == 4 and c.n_elements == 8
     assert c.total_sail_area_m2 == 64.0  # Table 3's effective area
-    assert c.total_mass_kg == pytest.approx(2.0)  # Table 3's mass
+    # Table 3's 2 kg with massless sails (the paper's simulation), plus the film: 1420 kg/m^3 x 7.5 um x 16 m^2 per sail
+    assert Configuration(sail_mass_kg=0.0).total_mass_kg == pytest.approx(2.0)
+    assert c.sail_mass_each_kg == pytest.approx(1420 * 7.5e-6 * 16.0, rel=1e-12)
+    assert c.total_mass_kg == pytest.approx(2.0 + 4 * 0.1704, rel=1e-12)
     np.testing.assert_allclose(c.sail_centres_y_m, [-3.05, -1.05, 1.05, 3.05])
     assert c.frame_width_m == pytest.approx(8.1)
 
@@ -121,3 +124,26 @@ def test_element_index_rejects_out_of_range():
         element_index(4, 1, 4)
     with pytest.raises(ConfigurationError, match="element"):
         element_index(0, 3, 4)
+
+
+def test_the_film_mass_follows_the_sail_area_and_a_pinned_mass_stays():
+    c = Configuration()
+    assert c.scaled(2.0).sail_mass_each_kg == pytest.approx(2 * c.sail_mass_each_kg, rel=1e-12)
+    pinned = Configuration(sail_mass_kg=0.05)
+    assert pinned.scaled(2.0).sail_mass_each_kg == 0.05
+
+
+def test_a_given_inertia_scales_with_eq15s_ratio_of_the_moment_sums():
+    from idsice_core.models.geometry import scaled_inertia_kgm2
+
+    table1 = np.array([1.93, 1.55, 0.39])
+    base = Configuration()
+    np.testing.assert_array_equal(scaled_inertia_kgm2(table1, base, 1.0), table1)
+    for scale in (0.25, 0.5, 2.0, 4.0):
+        ratio = np.sum(base.scaled(scale).inertia_kgm2()) / np.sum(base.inertia_kgm2())
+        scaled = scaled_inertia_kgm2(table1, base, scale)
+        np.testing.assert_allclose(scaled, table1 * ratio, rtol=1e-15)
+        assert scaled[0] <= scaled[1] + scaled[2]  # Table 1's shape, so its triangle inequality, is kept
+    # without the override the same ratio is what Eq. (15) itself does to its sum of moments
+    assert np.sum(base.scaled(2.0).inertia_kgm2()) == pytest.approx(np.sum(base.inertia_kgm2()) * (
+        np.sum(scaled_inertia_kgm2(table1, base, 2.0)) / table1.sum()), rel=1e-12)
