@@ -21,6 +21,7 @@ What to show is an :class:`app.scene.SceneFrame` (viser-free); :meth:`SatelliteS
 
 from __future__ import annotations
 
+import math
 import threading
 from contextlib import nullcontext
 from typing import Callable, ContextManager
@@ -52,6 +53,28 @@ SPACECRAFT_CAMERA = ((11.0, -9.0, 5.5), (0.0, 0.0, 0.0))
 CLOSE_UP_CAMERA = ((0.5, -0.42, 0.26), (0.0, 0.0, 0.0))
 #: (length, radius) of the body and orbit axes, m, in the full view and the close-up.
 AXES_SIZE = {False: ((1.6, 0.03), (2.5, 0.02)), True: ((0.16, 0.004), (0.25, 0.003))}
+#: Distance of the close-up camera over the full view's.
+CLOSE_UP_ZOOM = float(np.linalg.norm(CLOSE_UP_CAMERA[0]) / np.linalg.norm(SPACECRAFT_CAMERA[0]))
+
+
+def camera_zoom(frame: SceneFrame) -> float:
+    """The camera's distance as a fraction of the full view's: the close-up for the stowed cube
+    (CS, and the deployment at 0 %), widening geometrically to the full view while the frame
+    inflates (the first phase of the deployment), 1 once it has."""
+    if frame.view == "orbit":
+        return 1.0
+    if frame.close_up:
+        return CLOSE_UP_ZOOM
+    inflate, _, _ = g.phase_fractions(frame.deploy_progress)
+    return CLOSE_UP_ZOOM ** (1.0 - inflate)
+
+
+def camera_for(zoom: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(position, look_at) of the camera at ``zoom`` (:func:`camera_zoom`): the full view's direction."""
+    if zoom == CLOSE_UP_ZOOM:
+        return CLOSE_UP_CAMERA
+    position, look_at = SPACECRAFT_CAMERA
+    return tuple(float(zoom * p) for p in position), look_at
 
 #: Drawn radius of the frame tube, m: the real tube (a few cm) is kept, but not thinner than this.
 MIN_TUBE_DRAW_RADIUS_M = 0.03
@@ -82,7 +105,7 @@ class SatelliteScene:
                  camera=None) -> None:
         self._scene = scene
         self.camera = camera
-        self._close_up: bool | None = None
+        self._zoom: float | None = None
         self._atomic = atomic or nullcontext
         self._n_sails = -1
         self.sails: list = []
@@ -119,6 +142,9 @@ class SatelliteScene:
         self.globe = scene.add_icosphere("/earth/globe", radius=EARTH_RADIUS_M / EARTH_VIEW_UNIT_M, color=(60, 110, 200), subdivisions=4)
         self.track = scene.add_line_segments("/earth/track", np.zeros((1, 2, 3)), (255, 140, 40), thickness=0.03)
         self.marker = scene.add_icosphere("/earth/marker", radius=0.12, color=(255, 60, 60))
+        # the Earth view's own caption (the spacecraft's is hidden with it): the playback time
+        self.earth_caption = scene.add_label("/earth/caption", "", position=(0.0, 0.0, 1.3 * EARTH_RADIUS_M / EARTH_VIEW_UNIT_M),
+                                             anchor="bottom-center")
         self._track_points: np.ndarray | None = None
         self._build_sails(config)
 
@@ -175,6 +201,7 @@ class SatelliteScene:
             self.earth.visible = not spacecraft
             self.sat.wxyz = body_to_orbit_wxyz(frame.euler_rad)
             self.caption.text = frame.caption
+            self.earth_caption.text = "" if spacecraft else frame.caption
             edge = config.cubesat_edge_m
             self.cubesat.dimensions = (edge, edge, edge)
             radius = max(frame.tube_radius_m, MIN_TUBE_DRAW_RADIUS_M)
@@ -185,10 +212,12 @@ class SatelliteScene:
                 handle.visible = square > 0.999
             for i, handle in enumerate(self.sails):
                 handle.vertices = g.sail_vertices(config, i, deltas[i, 0], deltas[i, 1], unfold=unfold).astype(np.float32)
-            (body_len, body_r), (orbit_len, orbit_r) = AXES_SIZE[bool(frame.close_up)]
+            zoom = camera_zoom(frame)
+            near = zoom < math.sqrt(CLOSE_UP_ZOOM)  # nearer than halfway (geometrically): the close-up's sizes
+            (body_len, body_r), (orbit_len, orbit_r) = AXES_SIZE[near]
             self.body_axes.axes_length, self.body_axes.axes_radius, self.body_axes.origin_radius = body_len, body_r, 2 * body_r
             self.orbit_axes.axes_length, self.orbit_axes.axes_radius = orbit_len, orbit_r
-            self.caption.position = (0.0, 0.0, -0.09 if frame.close_up else -0.5)
+            self.caption.position = (0.0, 0.0, -0.09 if near else -0.5)
             # Motors are drawn enlarged on the deployed 8 m sails, at true size on the stowed packets.
             motor_size = tuple(g.MOTOR_SIZE_M * (1 + (g.MOTOR_DRAW_SCALE - 1) * unfold))
             for k, (handle, pos) in enumerate(zip(self.motors, g.element_positions(config, unfold))):
@@ -200,11 +229,11 @@ class SatelliteScene:
                 self.motor_labels[k].visible = unfold > 0.999
             if frame.track is not None:
                 self._show_track(frame.track)
-        if self.camera is not None and self._close_up is not None and frame.close_up != self._close_up:
-            position, look_at = CLOSE_UP_CAMERA if frame.close_up else SPACECRAFT_CAMERA
+        if self.camera is not None and self._zoom is not None and zoom != self._zoom:
+            position, look_at = camera_for(zoom)
             self.camera.look_at = look_at
             self.camera.position = position
-        self._close_up = frame.close_up
+        self._zoom = zoom
 
     def _show_track(self, track: OrbitTrack) -> None:
         points = np.asarray(track.points_m, float) / EARTH_VIEW_UNIT_M

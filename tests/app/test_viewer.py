@@ -213,3 +213,41 @@ def test_frame_tube_turns_red_when_the_frame_check_fails(server, scene):
     assert tuple(scene.tube.color) == (230, 60, 50)
     scene.show(frame_for("DO", PAPER, frame_ok=True))
     assert tuple(scene.tube.color) == (220, 220, 230)
+
+
+def test_the_earth_view_shows_the_playback_time(server, scene):
+    """The spacecraft's caption hides with the spacecraft; the Earth view has its own, at the playback time."""
+    from app.scene import DeorbitPlayback
+
+    track = DeorbitPlayback(t_s=np.array([0.0, 3600.0, 7200.0]), positions_m=np.array([[7.0e6, 0, 0], [0, 7.0e6, 0], [-6.5e6, 0, 0]]))
+    scene.show(frame_for("DO", PAPER, 5400.0, view="orbit", deorbit=track))
+    assert scene.earth.visible and not scene.orbit.visible
+    assert scene.earth_caption.text == "De-orbit: t = 1.50 h"
+    scene.show(frame_for("DO", PAPER))
+    assert scene.earth_caption.text == "" and scene.orbit.visible
+
+
+def test_the_camera_frames_the_stowed_cube_at_the_deployments_start(server):
+    """Deployment at 0 % is the stowed 1U: the close-up camera; it widens geometrically as the frame inflates."""
+    from types import SimpleNamespace
+
+    from app.viewer.scene import CLOSE_UP_CAMERA, CLOSE_UP_ZOOM, SPACECRAFT_CAMERA
+
+    camera = SimpleNamespace(position=(10.0, 0.0, 0.0), look_at=(0.0, 0.0, 0.0))
+    sat = SatelliteScene(server.scene, PAPER, atomic=server.atomic, camera=camera)
+    try:
+        sat.show(frame_for("OF", PAPER))  # the first frame never moves the camera (viser 1.1.1)
+        assert camera.position == (10.0, 0.0, 0.0)
+        sat.show(frame_for("DEPLOY", PAPER, 0.0))
+        assert camera.position == CLOSE_UP_CAMERA[0] and camera.look_at == (0.0, 0.0, 0.0)
+        assert sat.body_axes.axes_length == 0.16  # the close-up's axes, not 1.6 m ones around a 0.1 m cube
+        t = 0.5 * g.FRAME_CIRCLE_AT * DEPLOY_DURATION_S  # half-way through the frame's inflation
+        inflate = g.phase_fractions(0.5 * g.FRAME_CIRCLE_AT)[0]
+        sat.show(frame_for("DEPLOY", PAPER, t))
+        np.testing.assert_allclose(camera.position, np.array(SPACECRAFT_CAMERA[0]) * CLOSE_UP_ZOOM ** (1 - inflate), rtol=1e-12)
+        sat.show(frame_for("DEPLOY", PAPER, DEPLOY_DURATION_S))
+        np.testing.assert_allclose(camera.position, SPACECRAFT_CAMERA[0], rtol=1e-12)
+        assert CLOSE_UP_ZOOM == pytest.approx(np.linalg.norm(CLOSE_UP_CAMERA[0]) / np.linalg.norm(SPACECRAFT_CAMERA[0]))
+    finally:
+        for name in ("/orbit", "/earth"):
+            server.scene._handle_from_node_name[name].remove()
