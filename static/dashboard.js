@@ -31,6 +31,11 @@
   let session = null;
   let seq = 0, shownSeq = -1, scenarioSeq = 0;
   let baseline = null;
+  let SCHEMA = null; // GET /api/v1/scenario-schema: each field's bounds and default
+  let accepted = null; // the last scenario the server validated
+  // Per control: {text, msg} while its box holds a value the scenario refuses (it stays out of
+  // the state until fixed); unset: the box was emptied, so the field is at its default.
+  const invalid = {}, unset = {};
 
   const $ = (sel) => document.querySelector(sel);
   const metric = (name) => document.querySelector(`[data-metric="${name}"]`);
@@ -127,13 +132,99 @@
         barRow.append(bar, Object.assign(document.createElement("span"), { className: "num-spacer" }));
         div.append(barRow);
       }
+      // the field's own message: its error (it stays until the box is fixed), or "not set"
+      const note = Object.assign(document.createElement("div"), { className: "field-note", id: `err-${c.id}` });
+      note.dataset.testid = `err-${c.id}`;
+      note.setAttribute("role", "alert");
+      Object.assign(note.style, { fontSize: "0.8em", minHeight: "0" });
+      div.append(note);
       list.appendChild(div);
-      slider.addEventListener("input", () => setControl(c, sliderToValue(c, slider.value)));
-      number.addEventListener("change", () => {
-        const v = Number(number.value);
-        if (Number.isFinite(v)) setControl(c, v);
-      });
+      slider.addEventListener("input", () => { clearInvalid(c); delete unset[c.id]; setControl(c, sliderToValue(c, slider.value)); });
+      number.addEventListener("change", () => commitNumber(c, number));
+      // leaving the box shows the value as the page writes it (1e12), unless it is being fixed
+      number.addEventListener("blur", () => { if (state.scenario && !invalid[c.id]) number.value = formatBox(getPath(state.scenario, c.path)); });
     }
+  }
+
+  // ---- field bounds and defaults, from the scenario's JSON Schema --------------------------
+  function fieldSchema(path) {
+    const deref = (node) => {
+      while (node && node.$ref) node = node.$ref.split("/").slice(1).reduce((o, k) => o[k], SCHEMA);
+      const plain = node && node.anyOf ? node.anyOf.find((n) => n.type !== "null") : null;
+      return plain ? { ...node, ...deref(plain) } : node;
+    };
+    let node = SCHEMA;
+    for (const k of path) node = deref(node) && deref(node).properties ? deref(node).properties[k] : undefined;
+    return node ? deref(node) : {};
+  }
+  function fieldDefault(path) {
+    const d = fieldSchema(path).default;
+    return d !== undefined ? d : getPath(baseline, path);
+  }
+  // null if the scenario takes value at path, else the message: the field and its valid range
+  function checkValue(path, value) {
+    const f = fieldSchema(path), name = path.join(".");
+    const low = f.exclusiveMinimum != null ? `(${formatBox(f.exclusiveMinimum)}` : f.minimum != null ? `[${formatBox(f.minimum)}` : "(-inf";
+    const high = f.exclusiveMaximum != null ? `${formatBox(f.exclusiveMaximum)})` : f.maximum != null ? `${formatBox(f.maximum)}]` : "inf)";
+    const range = `${low}, ${high}`;
+    if (!Number.isFinite(value)) return `${name} must be a number in ${range}`;
+    const bad = (f.minimum != null && value < f.minimum) || (f.exclusiveMinimum != null && value <= f.exclusiveMinimum)
+      || (f.maximum != null && value > f.maximum) || (f.exclusiveMaximum != null && value >= f.exclusiveMaximum);
+    return bad ? `${name} must be in ${range}, got ${value}` : null;
+  }
+  function showNote(c) {
+    const note = $(`#err-${c.id}`), box = $(`#num-${c.id}`);
+    const bad = invalid[c.id];
+    note.textContent = bad ? bad.msg : unset[c.id] ? `not set: the default, ${formatBox(fieldDefault(c.path))}` : "";
+    note.style.color = bad ? "#b00020" : "#555";
+    note.classList.toggle("error", Boolean(bad));
+    box.classList.toggle("invalid", Boolean(bad));
+    box.setAttribute("aria-invalid", bad ? "true" : "false");
+    box.style.outline = bad ? "2px solid #b00020" : "";
+  }
+  function setInvalid(c, text, msg) { invalid[c.id] = { text, msg }; showNote(c); }
+  function clearInvalid(c) { if (invalid[c.id]) { delete invalid[c.id]; showNote(c); } }
+  // A number box's value: empty = not set (the field's default); out of range = an error next
+  // to the box, and the scenario keeps its last valid value (every other change still goes out).
+  function commitNumber(c, box) {
+    const text = box.value.trim();
+    if (text === "" && !box.validity.badInput) {
+      delete invalid[c.id];
+      unset[c.id] = true;
+      showNote(c);
+      setControl(c, fieldDefault(c.path));
+      return;
+    }
+    const v = box.validity.badInput ? NaN : Number(text);
+    const msg = checkValue(c.path, v);
+    if (msg) { delete unset[c.id]; setInvalid(c, box.value, msg); return; }
+    delete invalid[c.id];
+    delete unset[c.id];
+    showNote(c);
+    setControl(c, v);
+  }
+  // The server refused the state: each control whose field it names gets the message and its
+  // last accepted value back, and the rest goes out again. True if a control took the blame.
+  function blameControls(err) {
+    if (err.status !== 422 || !accepted) return false;
+    let blamed = false;
+    for (const d of err.detail || []) {
+      const where = (d.path || (d.loc || []).slice(2).join("."));
+      const c = CONTROLS.find((k) => where === ["scenario", ...k.path].join(".") || where === k.path.join("."));
+      if (!c) continue;
+      setInvalid(c, String(getPath(state.scenario, c.path)), `${c.path.join(".")}: ${d.msg}`);
+      setPath(state.scenario, c.path, getPath(accepted, c.path));
+      for (const p of c.also || []) setPath(state.scenario, p, getPath(accepted, p));
+      blamed = true;
+    }
+    return blamed;
+  }
+  // A number box shows its value exactly, in a form that fits (1e12, not 1000000000000).
+  function formatBox(v) {
+    if (v == null || v === "") return "";
+    const a = Math.abs(v);
+    if (a !== 0 && (a >= 1e6 || a < 1e-4)) return v.toExponential().replace("e+", "e");
+    return String(v);
   }
 
   function syncControls() {
@@ -141,8 +232,11 @@
       const v = getPath(state.scenario, c.path);
       const slider = $(`#ctl-${c.id}`), number = $(`#num-${c.id}`);
       if (document.activeElement !== slider) slider.value = valueToSlider(c, v);
-      if (document.activeElement !== number) number.value = v;
+      // an invalid box keeps what was typed until it is fixed
+      if (document.activeElement !== number) number.value = invalid[c.id] ? invalid[c.id].text : formatBox(v);
+      showNote(c);
     }
+    renderPins();
     const weather = getPath(state.scenario, ["environment", "space_weather"]) || "constant";
     $("#ctl-space-weather").value = weather;
     // With CelesTrak the orbit parts (and the flows) take the file's indices: F10.7 is pinned.
@@ -177,6 +271,41 @@
     stateChanged({ refine: true });
   }
 
+  // ---- pinned values: a scenario value that stops a result from following the design ----
+  // Each shows on its card while it is set, with one click to unpin it (the field becomes
+  // null: the server derives it, and the cards follow).
+  const PINS = [
+    { card: "card-sizing", path: ["spacecraft", "inertia_override_kgm2"],
+      text: (v) => `Inertia: Table 1 override [${v.join(", ")}] kg m² at sail scale 1, scaled by Eq. 15's ratio` },
+    { card: "card-sizing", path: ["spacecraft", "sail_mass_kg"], text: (v) => `Sail mass: ${v} kg each, not the film's` },
+    { card: "card-deorbit", path: ["deorbit", "mass_kg"], text: (v) => `De-orbit mass: ${v} kg, not the spacecraft's` },
+    { card: "card-deorbit", path: ["deorbit", "cd"], text: (v) => `De-orbit Cd: ${v}, not the free-molecular model's` },
+    { card: "card-deorbit", path: ["deorbit", "area_m2"], text: (v) => `De-orbit area: ${v} m², not the sails'` },
+  ];
+  function renderPins() {
+    for (const card of new Set(PINS.map((p) => p.card))) {
+      let box = document.querySelector(`#${card} .pins`);
+      if (!box) {
+        box = Object.assign(document.createElement("ul"), { className: "pins" });
+        box.dataset.testid = `pins-${card}`;
+        Object.assign(box.style, { listStyle: "none", padding: "0", margin: "0.4em 0 0", fontSize: "0.85em" });
+        $(`#${card} h3`).after(box);
+      }
+      const items = PINS.filter((p) => p.card === card && getPath(state.scenario, p.path) != null).map((p) => {
+        const name = p.path.join(".");
+        const li = document.createElement("li");
+        li.dataset.pinned = name;
+        const button = Object.assign(document.createElement("button"), { type: "button", textContent: "unpin" });
+        button.dataset.testid = `unpin-${name}`;
+        button.title = `set ${name} to null: derived from the design`;
+        button.addEventListener("click", () => { setPath(state.scenario, p.path, null); stateChanged({ refine: true }); });
+        li.append(Object.assign(document.createElement("span"), { textContent: `📌 pinned: ${p.text(getPath(state.scenario, p.path))} ` }), button);
+        return li;
+      });
+      box.replaceChildren(...items);
+    }
+  }
+
   // ---- state changes ----------------------------------------------------------------------
   function stateChanged({ refine }) {
     seq += 1;
@@ -195,6 +324,7 @@
     const mySeq = seq;
     try {
       const r = await liveCall("update", { seq: mySeq, scenario: state.scenario, view: state.view });
+      if (r.scenario) accepted = structuredClone(r.scenario);
       if (!r.stale && mySeq > shownSeq) {
         shownSeq = mySeq;
         setStatus(`updated in ${r.server_ms.toFixed(1)} ms (server)`);
@@ -202,7 +332,8 @@
         document.body.dataset.shownSeq = String(mySeq);
       }
     } catch (e) {
-      setStatus(e.message, true);
+      if (blameControls(e)) { syncControls(); seq += 1; scenarioSeq = seq; updatePending = true; scheduleRefine(); }
+      else setStatus(e.message, true);
     } finally {
       updateInFlight = false;
       if (updatePending) { updatePending = false; requestUpdate(); }
@@ -264,11 +395,13 @@
     return String(Number(v.toPrecision(6)));
   });
   const fmtVec = (v, d = 3) => (v == null ? "–" : v.map((x) => fmt(x, d)).join(", "));
+  // One rule for every duration of the de-orbit card (re-entry, spread, lifetime): s, h, d or years.
   function fmtDuration(s) {
     if (s == null) return "none in the run";
     if (s < 600) return `${s.toFixed(0)} s`;
     if (s < 2 * 86400) return `${(s / 3600).toFixed(2)} h`;
-    return `${(s / 86400).toFixed(1)} d`;
+    if (s < 2 * 365.25 * 86400) return `${(s / 86400).toFixed(1)} d`;
+    return `${(s / (365.25 * 86400)).toFixed(2)} years`;
   }
   function setMetric(name, text, { refined = false, field = null } = {}) {
     const el = metric(name);
@@ -302,7 +435,8 @@
     show("inertia_geometry", "sizing.inertia_geometry_kgm2", fmtVec(val(r, "sizing.inertia_geometry_kgm2")));
     show("inertia_used", "sizing.inertia_used_kgm2", fmtVec(val(r, "sizing.inertia_used_kgm2")));
     show("sail_area", "sizing.sail_area_m2", withUnit(fmt(val(r, "sizing.sail_area_m2"), 4), "sizing.sail_area_m2"));
-    show("total_mass", "sizing.total_mass_kg", withUnit(fmt(val(r, "sizing.total_mass_kg"), 4), "sizing.total_mass_kg"));
+    show("total_mass", "sizing.total_mass_kg", `${withUnit(fmt(val(r, "sizing.total_mass_kg"), 4), "sizing.total_mass_kg")}`
+      + ` (sails ${fmt(val(r, "sizing.sail_mass_each_kg"), 3)} kg each${getPath(state.scenario, ["spacecraft", "sail_mass_kg"]) != null ? ", pinned" : ", film"})`);
     show("cd_face_on", "sizing.cd_face_on", fmt(val(r, "sizing.cd_face_on"), 4));
     show("max_torque", "sizing.max_torque_Nm", fmtVec(val(r, "sizing.max_torque_Nm")));
     // The frame: the verdict over every limit at both temperatures (PASS only if it neither bursts nor wrinkles).
@@ -374,19 +508,23 @@
     if (r.deorbit) {
       deorbit = r;
       refined("reentry", "deorbit.reentry_s", fmtDuration(val(r, "deorbit.reentry_s")));
+      // the mass, Cd and area the de-orbit flew with (each pinned by the scenario or derived: the pins above say which)
+      const pin = (path) => (getPath(state.scenario, ["deorbit", path]) != null ? " (pinned)" : "");
+      refined("ballistic", "deorbit.area_m2", `${fmt(val(r, "deorbit.mass_kg"), 4)} kg${pin("mass_kg")}, Cd ${fmt(val(r, "deorbit.cd"), 3)}`
+        + `${pin("cd")}, ${fmt(val(r, "deorbit.area_m2"), 4)} m²${pin("area_m2")}`);
       const spread = ["deorbit.spread_reentry_s.f107_70", "deorbit.spread_reentry_s.f107_150", "deorbit.spread_reentry_s.f107_250"];
       refined("spread", "deorbit.spread_reentry_s", spread.map((p) => fmtDuration(val(r, p))).join(" / "));
     }
     if (r.lifetime) {
       const days = val(r, "lifetime.days");
-      refined("lifetime", "lifetime.days", days == null ? "beyond the run" : `${fmt(days, 4)} d (${val(r, "lifetime.method")})`);
+      refined("lifetime", "lifetime.days", days == null ? "beyond the run" : `${fmtDuration(days * 86400)} (${val(r, "lifetime.method")})`);
       const yes = (b) => (b ? "yes" : "no");
       refined("compliance", "lifetime.compliance",
         `${yes(val(r, "lifetime.compliance.rule_25y"))} / ${yes(val(r, "lifetime.compliance.rule_5y"))}`);
       if (val(r, "lifetime.vs_epoch")) {
         const worst = val(r, "lifetime.vs_epoch.worst_days");
         refined("lifetime_worst", "lifetime.vs_epoch.worst_days", worst == null ? "beyond the run" :
-          `${fmt(worst, 4)} d (launch ${val(r, "lifetime.vs_epoch.worst_epoch").slice(0, 10)}; 5-year rule: `
+          `${fmtDuration(worst * 86400)} (launch ${val(r, "lifetime.vs_epoch.worst_epoch").slice(0, 10)}; 5-year rule: `
           + `${yes(val(r, "lifetime.vs_epoch.compliance_worst.rule_5y"))})`);
       } else refined("lifetime_worst", "lifetime.vs_epoch", "not asked (deorbit.launch_dates = 0)");
       refined("space_weather", "lifetime.space_weather.note", val(r, "lifetime.space_weather.note"));
@@ -602,7 +740,8 @@
     slider.max = String(Math.max(duration, 1e-6));
     slider.disabled = duration <= 0;
     $("#btn-play").disabled = duration <= 0;
-    if (state.view.t_s > duration) state.view.t_s = duration;
+    // a run not computed yet has no length: keep the time (a share link's) until it is known
+    if (duration > 0 && state.view.t_s > duration) state.view.t_s = duration;
     showTime();
   }
   function showTime() {
@@ -650,30 +789,67 @@
   }
   function b64urlDecode(text) {
     const bin = atob(text.replace(/-/g, "+").replace(/_/g, "/"));
-    return new TextDecoder().decode(Uint8Array.from(bin, (c) => c.charCodeAt(0)));
+    return new TextDecoder("utf-8", { fatal: true }).decode(Uint8Array.from(bin, (c) => c.charCodeAt(0)));
+  }
+  // The link's state: the scenario, the view (mode, view, exaggeration, playback time t_s) and the
+  // playback speed; other members (a comparison) may be added beside them.
+  function shareState() {
+    return { scenario: state.scenario, view: state.view, speed: Number($("#ctl-speed").value) };
   }
   function shareURL() {
-    const payload = b64urlEncode(JSON.stringify({ scenario: state.scenario, view: state.view }));
+    const payload = b64urlEncode(JSON.stringify(shareState()));
     return `${location.origin}${location.pathname}#state=${payload}`;
   }
-  function updateShareLink() { $("#share-url").value = shareURL(); }
+  function updateShareLink() { if (state.scenario) $("#share-url").value = shareURL(); }
+  // {state} from the link, {error} if it is damaged or truncated, null without a link.
   function stateFromHash() {
-    const m = /#state=([A-Za-z0-9_-]+)/.exec(location.hash);
-    if (!m) return null;
-    try { return JSON.parse(b64urlDecode(m[1])); } catch (e) { setStatus("the share link is damaged; showing the baseline", true); return null; }
+    if (!/^#state=/.test(location.hash)) return null;
+    const m = /^#state=([A-Za-z0-9_-]+)$/.exec(location.hash);
+    if (!m) return { error: "it holds characters a share link never has" };
+    let shared;
+    try { shared = JSON.parse(b64urlDecode(m[1])); } catch (e) { return { error: `it does not decode (${e.message})` }; }
+    if (!shared || typeof shared !== "object" || !shared.scenario || typeof shared.scenario !== "object") {
+      return { error: "it holds no scenario" };
+    }
+    return { state: shared };
+  }
+  // A link that cannot be loaded: a lasting error (the status line is for passing news), and
+  // nothing loaded until the user asks for the baseline.
+  function linkFailed(reason) {
+    let box = $("#link-error");
+    if (!box) {
+      box = Object.assign(document.createElement("div"), { id: "link-error", role: "alert" });
+      box.dataset.testid = "link-error";
+      Object.assign(box.style, { background: "#fde8e8", color: "#8a1020", border: "1px solid #b00020", padding: "0.4em 0.8em", margin: "0.4em 0" });
+      $("#status").after(box);
+    }
+    const button = Object.assign(document.createElement("button"), { type: "button", textContent: "Load the baseline instead" });
+    button.dataset.testid = "btn-link-baseline";
+    button.addEventListener("click", async () => { if (await applyScenario(structuredClone(baseline), VIEW_DEFAULT)) box.remove(); });
+    box.replaceChildren(`This share link cannot be loaded: ${reason}. Nothing was loaded from it. `, button);
+    setControlsEnabled(Boolean(state.scenario));
+  }
+  function setControlsEnabled(on) {
+    for (const el of document.querySelectorAll("#controls input, #controls select, #controls button")) el.disabled = !on;
+    if (on) syncControls();
   }
 
+  let lastRejection = "";
   async function applyScenario(candidate, view) {
     // Validate on the server first: a bad file changes nothing and names the field at fault.
     const previous = { scenario: state.scenario, view: state.view };
     state.scenario = candidate;
     if (view) state.view = { ...VIEW_DEFAULT, ...view };
+    for (const k of Object.keys(invalid)) delete invalid[k];
+    for (const k of Object.keys(unset)) delete unset[k];
     seq += 1;
     scenarioSeq = seq;
     const mySeq = seq;
     try {
       const r = await liveCall("update", { seq: mySeq, scenario: candidate, view: state.view });
       state.scenario = r.scenario; // every field present, as validated
+      accepted = structuredClone(r.scenario);
+      if ($("#link-error")) { $("#link-error").remove(); setControlsEnabled(true); }
       if (!r.stale && mySeq > shownSeq) { shownSeq = mySeq; renderUpdate(r); document.body.dataset.shownSeq = String(mySeq); }
       syncControls();
       updateShareLink();
@@ -684,6 +860,7 @@
       state.scenario = previous.scenario;
       state.view = previous.view;
       setStatus(`scenario rejected: ${e.message}`, true);
+      lastRejection = e.message;
       return false;
     }
   }
@@ -723,6 +900,7 @@
     });
     $("#ctl-time").addEventListener("input", (ev) => { state.view.t_s = Number(ev.target.value); setPlaying(false); showTime(); updateShareLink(); sendFrame(); });
     $("#btn-play").addEventListener("click", () => { setPlaying(!playing); if (!playing) updateShareLink(); });
+    $("#ctl-speed").addEventListener("change", updateShareLink);
   }
 
   // ---- report and ephemeris: the server computes both for the stored scenario -------------
@@ -765,17 +943,19 @@
     plotBox("fig11", "Element angles (Fig. 11)", "fig11-element-angles");
     plotBox("fig12", "Semi-major axis and altitude (Fig. 12)", "fig12-deorbit");
     plotBox("fig8", "Cd against altitude (Fig. 8)", "fig8-cd-altitude");
-    plotBox("fig14", "Maximum torque against sail scale (Fig. 14)", "fig14-torque-scale");
-    plotBox("frame", "Frame gas window against sail scale", "frame-gas-window");
+    plotBox("fig14", "Maximum torque against total sail area (Fig. 14)", "fig14-torque-scale");
+    plotBox("frame", "Frame gas window against total sail area", "frame-gas-window");
     plotBox("launch", "Lifetime against the launch date", "lifetime-vs-launch-date");
     wireButtons();
     wireReportButtons();
     try {
       const getJSON = (url) => fetch(url).then((r) => { if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`); return r.json(); });
-      const [base, sess, fields] = await Promise.all([
+      const [base, sess, fields, schema] = await Promise.all([
         getJSON("/api/v1/scenarios/baseline"), postJSON("/live/sessions", {}), getJSON("/api/v1/results/fields"),
+        getJSON("/api/v1/scenario-schema"),
       ]);
       FIELDS = fields;
+      SCHEMA = schema;
       baseline = base.scenario || base;
       session = sess;
     } catch (e) {
@@ -790,8 +970,12 @@
       $("#viewer-pane").textContent = "No 3D viewer on this server.";
     }
     const shared = stateFromHash();
-    const ok = shared ? await applyScenario(shared.scenario, shared.view) : false;
-    if (!ok) await applyScenario(structuredClone(baseline), VIEW_DEFAULT);
+    if (shared && shared.error) linkFailed(shared.error);
+    else if (shared) {
+      const speed = String(shared.state.speed);
+      if ([...$("#ctl-speed").options].some((o) => o.value === speed)) $("#ctl-speed").value = speed;
+      if (!(await applyScenario(shared.state.scenario, shared.state.view))) linkFailed(`the server refused its scenario (${lastRejection})`);
+    } else await applyScenario(structuredClone(baseline), VIEW_DEFAULT);
     document.body.dataset.ready = "1";
     requestAnimationFrame(tick);
   }
