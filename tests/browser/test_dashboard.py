@@ -291,5 +291,6 @@ def test_the_space_weather_choice_drives_the_de_orbit_and_the_launch_date_plot(n
     rows = dash.page.evaluate("window.idsice.plotCSV('launch')").strip().splitlines()[1:]
     lifetime = ev.evaluate_lifetime(scenario)
     assert [float(r.split(",")[1]) for r in rows] == pytest.approx(lifetime.vs_epoch.days, rel=1e-12)
-    assert dash.metric("lifetime_worst").startswith(f"{lifetime.vs_epoch.worst_days:.4g} d (launch {lifetime.vs_epoch.worst_epoch[:10]}")
+    assert lifetime.vs_epoch.worst_days < 2  # the card's durations: hours below 2 days (fmtDuration)
+    assert dash.metric("lifetime_worst").startswith(f"{lifetime.vs_epoch.worst_days * 24:.2f} h (launch {lifetime.vs_epoch.worst_epoch[:10]}")
     assert json.loads(dash.page.evaluate("JSON.stringify(window.idsice.state().scenario.environment)"))["space_weather"] == "celestrak"

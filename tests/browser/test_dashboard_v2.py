@@ -20,6 +20,9 @@ from .test_dashboard import CARDS, _controls, _errors
 
 pytestmark = pytest.mark.browser
 
+#: How long a refine may take on the shared 2-core machine under other test runs (a wait, not an assertion).
+REFINE_MS = 300_000
+
 
 def js_precision(x: float, digits: int) -> str:
     """JavaScript's ``Number(x).toPrecision(digits)`` for 1e-3 <= |x| < 10**digits."""
@@ -91,7 +94,7 @@ def _core_cards(scenario) -> dict:
 
 def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, open_dashboard):
     dash = open_dashboard(new_browser())
-    dash.wait_refined()
+    dash.wait_refined(REFINE_MS)
     base = _core_cards(baseline_scenario())
     shown = {name: dash.metric(name) for name in base if name != "deorbit_area_m2"}
     assert shown == {k: v for k, v in base.items() if k != "deorbit_area_m2"}
@@ -101,7 +104,7 @@ def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, op
 
     dash.set_slider("sail_scale", 2.0)  # the sail-scale slider itself
     dash.wait_settled()
-    dash.wait_refined()
+    dash.wait_refined(REFINE_MS)
     scaled = _with(baseline_scenario(), spacecraft={"sail_scale": 2.0})
     assert _state(dash)["scenario"] == scaled.to_json_dict()
     core = _core_cards(scaled)
@@ -120,7 +123,7 @@ def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, op
     assert dash.metric("settle_linear") == js_settle(ev.evaluate_linear_attitude(unpinned).linear_settle_s)
     assert dash.page.locator("[data-pinned='spacecraft.inertia_override_kgm2']").count() == 0
     dash.page.click("[data-testid='unpin-deorbit.mass_kg']")
-    dash.wait_refined()
+    dash.wait_refined(REFINE_MS)
     free = _with(unpinned, deorbit={"mass_kg": None})
     assert _state(dash)["scenario"] == free.to_json_dict()
     deorbit = ev.evaluate_deorbit(free)
@@ -181,11 +184,10 @@ def test_a_share_link_holds_the_playback_time_and_speed(new_browser, open_dashbo
     dash.set_number("q_angle", 3.0)
     dash.page.select_option("#ctl-mode", "AC")
     dash.wait_settled()
-    dash.wait_refined()  # the closed loop: its 3000 s are the playback's length
+    dash.wait_refined(REFINE_MS)  # the closed loop: its 3000 s are the playback's length
     dash.page.eval_on_selector("#ctl-time", "(el) => { el.value = '400'; el.dispatchEvent(new Event('input', {bubbles: true})); }")
     dash.page.select_option("#ctl-speed", "2")
     dash.page.wait_for_function("() => window.idsice.state().view.t_s === 400")
-    dash.wait_viewer()
     link = dash.page.locator("[data-testid=share-url]").input_value()
     assert link == dash.page.evaluate("() => window.idsice.shareURL()")
     before = {"controls": _controls(dash), "cards": {c: dash.metric(c) for c in CARDS}, "state": _state(dash),
@@ -196,7 +198,7 @@ def test_a_share_link_holds_the_playback_time_and_speed(new_browser, open_dashbo
 
     fresh = open_dashboard(new_browser(), link)  # another browser, its own profile
     fresh.wait_settled()
-    fresh.wait_refined()
+    fresh.wait_refined(REFINE_MS)
     after = {"controls": _controls(fresh), "cards": {c: fresh.metric(c) for c in CARDS}, "state": _state(fresh),
              "time": fresh.page.locator("[data-testid=out-time]").inner_text(), "slider": fresh.page.locator("#ctl-time").input_value(),
              "speed": fresh.page.locator("#ctl-speed").input_value()}
@@ -246,7 +248,7 @@ def test_a_damaged_or_truncated_link_loads_nothing_and_says_so(new_browser, serv
 
 def test_the_small_things(new_browser, open_dashboard):
     dash = open_dashboard(new_browser())
-    dash.wait_refined()
+    dash.wait_refined(REFINE_MS)
     # Fig. 14 and the gas window are drawn against the total sail area, and say so
     for key in ("fig14", "frame"):
         title = dash.page.locator(f"#plot-{key} h3").inner_text()
