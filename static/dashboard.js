@@ -481,12 +481,12 @@
     const days = val(sizing, "sizing.frame.leak_time_days");
     let text = "no leak (sealed)", slack = false;
     if (days != null) {
-      text = `${fmt(days, 4)} d`;
+      text = fmtDuration(days * 86400);
       if (launches) {
         const life = val(launches, "lifetime.days");
         slack = life == null || days < life;
         text += life == null ? "; lifetime beyond the run: goes slack in orbit"
-          : `; lifetime ${fmt(life, 4)} d: ${slack ? "goes slack in orbit" : "holds to re-entry"}`;
+          : `; lifetime ${fmtDuration(life * 86400)}: ${slack ? "goes slack in orbit" : "holds to re-entry"}`;
       }
     }
     setMetric("frame_leak", text, { refined, field: "sizing.frame.leak_time_days" });
@@ -868,6 +868,7 @@
   function wireButtons() {
     $("#btn-reset").addEventListener("click", () => applyScenario(structuredClone(baseline), VIEW_DEFAULT));
     $("#btn-download").addEventListener("click", () => {
+      if (!state.scenario) return; // a share link that could not be loaded: nothing to save
       const name = (state.scenario.name || "idsice-scenario").replace(/[^A-Za-z0-9_.-]+/g, "-").slice(0, 60) || "idsice-scenario";
       download(`${name}.json`, new Blob([JSON.stringify(state.scenario, null, 2) + "\n"], { type: "application/json" }));
     });

@@ -88,6 +88,8 @@ def _core_cards(scenario) -> dict:
                          else f"{js_fmt(frame.window_moles[0], 4)} – {js_fmt(frame.window_moles[1], 4)}"),
         "frame_moment": f"{js_fmt(frame.bending_moment_Nm)} / {js_fmt(frame.wrinkling_moment_Nm)} N m",
         "sail_area": f"{js_precision(sizing.sail_area_m2, 4)} m²",
+        "max_torque": ", ".join(js_fmt(m) for m in sizing.max_torque_Nm),
+        "total_mass": f"{js_precision(sizing.total_mass_kg, 4)} kg (sails {js_fmt(sizing.sail_mass_each_kg)} kg each, film)",
         "deorbit_area_m2": deorbit.area_m2,
     }
 
@@ -108,7 +110,8 @@ def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, op
     scaled = _with(baseline_scenario(), spacecraft={"sail_scale": 2.0})
     assert _state(dash)["scenario"] == scaled.to_json_dict()
     core = _core_cards(scaled)
-    for name in ("inertia_used", "settle_linear", "reentry", "frame_verdict", "frame_window", "frame_moment", "sail_area"):
+    for name in ("inertia_used", "settle_linear", "reentry", "frame_verdict", "frame_window", "frame_moment", "sail_area",
+                 "max_torque", "total_mass"):
         assert dash.metric(name) == core[name], name
         assert core[name] != base[name], name  # each one moved with the sails
     assert core["frame_verdict"] != "ok" and dash.page.locator("[data-testid=frame-status]").inner_text() == "FAIL"
