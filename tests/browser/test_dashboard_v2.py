@@ -10,12 +10,14 @@ from __future__ import annotations
 import base64
 import json
 import math
+import re
 
 import pytest
 
 from idsice_core.mission import evaluate as ev
 from idsice_core.mission.scenario import baseline_scenario, load_scenario
 
+from .conftest import Dashboard
 from .test_dashboard import CARDS, _controls, _errors
 
 pytestmark = pytest.mark.browser
@@ -67,6 +69,21 @@ def _with(scenario, **sections):
     return load_scenario(data)
 
 
+#: The viewer iframe's page (the viser client, on the viewer port).
+VIEWER_PAGE = re.compile(r"^http://127\.0\.0\.1:\d+/\?websocket=")
+
+
+def _without_viewer(page):
+    """Tests that read no 3D view leave the viser client out: its software WebGL costs the
+    shared machine's CPU. The page itself is the same; its iframe stays empty."""
+    page.route(VIEWER_PAGE, lambda route: route.abort())
+    return page
+
+
+def _dashboard(ctx, url: str) -> Dashboard:
+    return Dashboard(_without_viewer(ctx.new_page()), url)
+
+
 def _state(dash) -> dict:
     return dash.page.evaluate("() => window.idsice.state()")
 
@@ -94,8 +111,8 @@ def _core_cards(scenario) -> dict:
     }
 
 
-def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, open_dashboard):
-    dash = open_dashboard(new_browser())
+def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, server_url):
+    dash = _dashboard(new_browser(), server_url + "/")
     dash.wait_refined(REFINE_MS)
     base = _core_cards(baseline_scenario())
     shown = {name: dash.metric(name) for name in base if name != "deorbit_area_m2"}
@@ -136,8 +153,8 @@ def test_sail_scale_drives_reentry_inertia_settle_time_and_frame(new_browser, op
     assert _errors(dash) == []
 
 
-def test_an_invalid_box_keeps_its_error_and_every_other_change_goes_through(new_browser, open_dashboard):
-    dash = open_dashboard(new_browser())
+def test_an_invalid_box_keeps_its_error_and_every_other_change_goes_through(new_browser, server_url):
+    dash = _dashboard(new_browser(), server_url + "/")
     gas = dash.page.locator("#num-gas_moles")
     gas.fill("-3")
     gas.press("Tab")
@@ -214,7 +231,7 @@ def test_a_share_link_holds_the_playback_time_and_speed(new_browser, open_dashbo
 
 def test_a_damaged_or_truncated_link_loads_nothing_and_says_so(new_browser, server_url):
     browser = new_browser()
-    page = browser.new_page()
+    page = _without_viewer(browser.new_page())
     page.goto(server_url + "/#state=AAAAbroken")
     page.wait_for_selector("body[data-ready='1']", timeout=60_000)
     banner = page.locator("[data-testid=link-error]")
@@ -233,7 +250,7 @@ def test_a_damaged_or_truncated_link_loads_nothing_and_says_so(new_browser, serv
     good = link({"scenario": {"frame": {"gas_moles": 2}}, "view": {"mode": "DO"}})
     for payload, reason in ((good[: len(good) // 2], "it does not decode"),
                             (link({"scenario": {"frame": {"gas_moles": -3}}}), "the server refused its scenario")):
-        other = browser.new_page()
+        other = _without_viewer(browser.new_page())
         other.goto(f"{server_url}/#state={payload}")
         other.wait_for_selector("body[data-ready='1']", timeout=60_000)
         text = other.locator("[data-testid=link-error]").inner_text()
@@ -244,8 +261,7 @@ def test_a_damaged_or_truncated_link_loads_nothing_and_says_so(new_browser, serv
         other.close()
     # one click loads the baseline instead, and the message goes
     page.click("[data-testid=btn-link-baseline]")
-    page.wait_for_function("() => window.idsice.state().scenario !== null")
-    assert banner.count() == 0
+    page.wait_for_function("() => document.querySelector('[data-testid=link-error]') === null")
     assert page.evaluate("() => window.idsice.state().scenario") == baseline_scenario().to_json_dict()
 
 
