@@ -212,7 +212,7 @@
       const where = (d.path || (d.loc || []).slice(2).join("."));
       const c = CONTROLS.find((k) => where === ["scenario", ...k.path].join(".") || where === k.path.join("."));
       if (!c) continue;
-      setInvalid(c, String(getPath(state.scenario, c.path)), `${c.path.join(".")}: ${d.msg}`);
+      setInvalid(c, $(`#num-${c.id}`).value, `${c.path.join(".")}: ${d.msg}`); // the box keeps the refused value as written
       setPath(state.scenario, c.path, getPath(accepted, c.path));
       for (const p of c.also || []) setPath(state.scenario, p, getPath(accepted, p));
       blamed = true;
@@ -332,7 +332,7 @@
         document.body.dataset.shownSeq = String(mySeq);
       }
     } catch (e) {
-      if (blameControls(e)) { syncControls(); seq += 1; scenarioSeq = seq; updatePending = true; scheduleRefine(); }
+      if (blameControls(e)) stateChanged({ refine: true }); // the same state with the refused fields' last valid values
       else setStatus(e.message, true);
     } finally {
       updateInFlight = false;

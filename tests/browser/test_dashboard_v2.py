@@ -285,3 +285,33 @@ def test_the_small_things(new_browser, open_dashboard):
     dash.page.select_option("#ctl-view", "orbit")
     dash.wait_settled()
     assert dash.wait_viewer()["viewer_captions"] == ["De-orbit: t = 0.00 h"]
+
+
+def test_a_value_the_server_refuses_stays_in_its_box_and_the_rest_goes_through(new_browser, server_url):
+    """A refusal the page's bounds do not foresee (simulated: the server's 422 for q_angle = 5) is the box's error too."""
+    page = _without_viewer(new_browser().new_page())
+    refused = []
+
+    def update(route):
+        body = route.request.post_data_json
+        if body["scenario"]["attitude"]["lqr"]["q_angle"] == 5.0:
+            refused.append(body["seq"])
+            route.fulfill(status=422, content_type="application/json", body=json.dumps({"detail": [
+                {"loc": ["body", "scenario", "attitude", "lqr", "q_angle"], "path": "scenario.attitude.lqr.q_angle",
+                 "msg": "refused by the test", "type": "value_error"}]}))
+        else:
+            route.continue_()
+
+    page.route(re.compile(r"/live/sessions/[^/]+/update$"), update)
+    dash = Dashboard(page, server_url + "/")
+    dash.set_number("q_rate", 30.0)
+    dash.wait_settled()
+    dash.set_number("q_angle", 5.0)
+    dash.page.wait_for_function("() => document.querySelector('[data-testid=err-q_angle]').textContent !== ''")
+    dash.wait_settled()
+    assert refused and dash.page.locator("[data-testid=err-q_angle]").inner_text() == "attitude.lqr.q_angle: refused by the test"
+    assert float(dash.page.locator("#num-q_angle").input_value()) == 5.0  # the refused value stays in its box
+    lqr = _state(dash)["scenario"]["attitude"]["lqr"]
+    assert (lqr["q_angle"], lqr["q_rate"]) == (1.0, 30.0)  # the last valid q_angle, with the valid q_rate edit
+    expected = _with(baseline_scenario(), attitude={"lqr": {**baseline_scenario().attitude.lqr.model_dump(mode="json"), "q_rate": 30.0}})
+    assert dash.metric("settle_linear") == js_settle(ev.evaluate_linear_attitude(expected).linear_settle_s)
