@@ -244,7 +244,8 @@ def test_ballistic_properties_per_mode_match_the_flat_plate_closed_forms():
     assert cd_of * area_of == pytest.approx(2.0 * shear * 64.0 + cube_cd * a2, rel=1e-6)  # both faces shear
     assert 2.0 < cd_do < 2.4  # the paper's 2.2 (Fig. 8)
     case = DeorbitCase.for_mode(config, Mode.DO, orbit.PAPER_TABLE3_ELEMENTS)
-    assert case.mass_kg == pytest.approx(2.0) and case.area_m2 == pytest.approx(64.01)
+    # the geometry's mass: Table 3's 2 kg and the sails' film (4 x 0.01065 kg/m^2 x 16 m^2)
+    assert case.mass_kg == pytest.approx(2.0 + 4 * 1420 * 7.5e-6 * 16.0) and case.area_m2 == pytest.approx(64.01)
 
 
 # --- bad input -------------------------------------------------------------------------------------
