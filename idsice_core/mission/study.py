@@ -8,7 +8,8 @@ A study file is JSON::
      "axes": [
         {"path": "deorbit.mass_kg", "values": [1.5, 2.0, 2.5]},
         {"path": "orbit.perigee_alt_km", "range": {"start": 300, "stop": 360, "num": 7}},
-        {"path": "environment.f107", "distribution": {"kind": "uniform", "low": 70, "high": 250}}],
+        {"path": "environment.f107", "distribution": {"kind": "uniform", "low": 70, "high": 250},
+         "linked": ["environment.f107a"]}],
      "design": {"kind": "grid" | "random" | "lhs", "samples": 1000, "seed": 0},
      "outputs": ["deorbit.reentry_s", "sizing.total_mass_kg"]}
 
@@ -24,6 +25,12 @@ Axes
     - ``distribution``: ``uniform`` (low, high), ``loguniform`` (low, high), ``normal``
       (mean, std, optional low/high truncation) or ``lognormal`` (median, sigma of ln x,
       optional low/high truncation) (numeric fields; random and lhs designs only).
+
+    ``linked`` (optional) lists other scenario fields that take the axis's value in every
+    case: ``{"path": "environment.f107", ..., "linked": ["environment.f107a"]}`` sweeps the
+    daily and the 81-day flux together, as the dashboard's F10.7 control does. A linked field
+    is checked like the axis's own (a known path, the same kind of value, its bounds) and is a
+    result column of its own, after the axis's.
 
     Integer fields (``spacecraft.sail_count``) take sampled values rounded to the nearest
     integer. Every axis value given explicitly (the values, both ends of a range, the bounds
@@ -64,6 +71,7 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -234,6 +242,11 @@ class DistributionSpec(_StudySection):
 JsonValue = Union[None, bool, int, float, str, list, dict]
 
 
+def _scenario_path(path: str) -> str:
+    resolve_path(path)  # raises PydanticCustomError naming the valid fields
+    return path
+
+
 class Axis(_StudySection):
     """One swept scenario field: its dotted ``path`` and exactly one of values, range, distribution."""
 
@@ -244,12 +257,23 @@ class Axis(_StudySection):
     )
     range: RangeSpec | None = None
     distribution: DistributionSpec | None = None
+    linked: list[Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_scenario_path)]] = Field(
+        [], max_length=STUDY_LIMITS["axes_max"],
+        description="other scenario fields set to this axis's value in every case, e.g. environment.f107a with environment.f107",
+    )
 
     @field_validator("path")
     @classmethod
     def _known_path(cls, path: str) -> str:
         resolve_path(path)  # raises PydanticCustomError naming the valid fields
         return path
+
+    @field_validator("linked")
+    @classmethod
+    def _linked_once(cls, linked: list[str]) -> list[str]:
+        if len(set(linked)) != len(linked):
+            raise _invalid("linked fields must not repeat")
+        return linked
 
     @model_validator(mode="after")
     def _one_kind(self) -> "Axis":
@@ -259,7 +283,19 @@ class Axis(_StudySection):
         leaf = resolve_path(self.path)
         if not leaf.numeric and self.values is None:
             raise _error_at((given[0],), f"axis {self.path!r} is not a number ({leaf.type_name}): give its values, not a {given[0]}")
+        for j, path in enumerate(self.linked):
+            other = resolve_path(path)
+            if path == self.path:
+                raise _error_at(("linked", j), f"axis {self.path!r} cannot be linked to itself", path)
+            if (other.numeric, other.integer) != (leaf.numeric, leaf.integer) or (not leaf.numeric and other.type_name != leaf.type_name):
+                raise _error_at(("linked", j), f"{path} ({other.type_name}) cannot take the values of {self.path} "
+                                f"({leaf.type_name}): link fields of the same type", path)
         return self
+
+    @property
+    def paths(self) -> tuple[str, ...]:
+        """The fields this axis sets: its path, then the linked ones."""
+        return (self.path, *self.linked)
 
     @property
     def kind(self) -> str:
@@ -373,10 +409,13 @@ class Study(_StudySection):
 
     @model_validator(mode="after")
     def _consistent(self, info: ValidationInfo) -> "Study":
-        paths = [a.path for a in self.axes]
-        for i, path in enumerate(paths):
-            if path in paths[:i]:
-                raise _error_at(("axes", i, "path"), f"path {path!r} is swept twice", path)
+        seen: list[str] = []
+        for i, axis in enumerate(self.axes):
+            for j, path in enumerate(axis.paths):
+                if path in seen:
+                    loc = ("axes", i, "path") if j == 0 else ("axes", i, "linked", j - 1)
+                    raise _error_at(loc, f"path {path!r} is swept twice", path)
+                seen.append(path)
         if self.design.kind == "grid":
             for i, axis in enumerate(self.axes):
                 if axis.distribution is not None:
@@ -404,16 +443,16 @@ class Study(_StudySection):
                                 f"scenario: give the base a value of {parent}, or sweep {parent} whole", axis.path)
             for j, value in enumerate(axis.checked_values()):
                 try:
-                    Scenario.model_validate(apply_updates(base, {axis.path: value}))
+                    Scenario.model_validate(apply_updates(base, {p: value for p in axis.paths}))
                 except ValidationError as exc:
                     # Only the value's own bounds and type: a clash with another field
                     # (perigee above apogee) may be resolved by another axis, and is
                     # then a failed case of its own.
                     own = [e for e in describe_errors(exc)
-                           if e["type"] != "inconsistent" and (e["path"] == axis.path or e["path"].startswith(axis.path + "."))]
+                           if e["type"] != "inconsistent" and any(e["path"] == p or e["path"].startswith(p + ".") for p in axis.paths)]
                     if own:
                         loc = ("axes", i, "values", j) if axis.values is not None else ("axes", i, axis.kind)
-                        raise _error_at(loc, f"{axis.path} = {value!r} is not valid: {own[0]['msg']}", value) from None
+                        raise _error_at(loc, f"{own[0]['path']} = {value!r} is not valid: {own[0]['msg']}", value) from None
         return self
 
     # --- size and cases --------------------------------------------------------------------
@@ -430,13 +469,14 @@ class Study(_StudySection):
         return tuple(p for p in ("sizing", "attitude", "deorbit", "lifetime") if p in wanted)
 
     def columns(self) -> list[str]:
-        """Result columns: case, status, error, the axes' paths, then the outputs."""
-        return ["case", "status", "error", *[a.column for a in self.axes], *self.outputs]
+        """Result columns: case, status, error, the axes' paths (each followed by its linked
+        fields), then the outputs."""
+        return ["case", "status", "error", *[p for a in self.axes for p in a.paths], *self.outputs]
 
     def column_types(self) -> dict[str, str]:
         """Type of each result column: int, float, bool, str or json (see Axis.value_type)."""
         types_ = {"case": "int", "status": "str", "error": "str"}
-        types_.update({a.column: a.value_type for a in self.axes})
+        types_.update({p: a.value_type for a in self.axes for p in a.paths})
         types_.update({o: output_type(o) for o in self.outputs})
         return types_
 
@@ -634,18 +674,19 @@ class CaseTable:
         return tuple(a.path for a in self.study.axes)
 
     def updates(self, indices) -> list[dict[str, Any]]:
-        """[{path: value}] of the cases at ``indices`` (0-based), in that order."""
+        """[{path: value}] of the cases at ``indices`` (0-based), in that order; a linked
+        field takes its axis's value."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         if idx.size and (idx.min() < 0 or idx.max() >= self.n_cases):
             raise IndexError(f"case indices must be in [0, {self.n_cases - 1}]")
-        paths = self.paths
         if self.grid is not None:
             shape = tuple(len(g) for g in self.grid)
             coords = np.unravel_index(idx, shape)
             columns = [[g[int(k)] for k in c] for g, c in zip(self.grid, coords)]
         else:
             columns = [a.sample(self.unit[idx, j]) for j, a in enumerate(self.study.axes)]
-        return [{p: col[i] for p, col in zip(paths, columns)} for i in range(idx.size)]
+        axes = self.study.axes
+        return [{p: col[i] for a, col in zip(axes, columns) for p in a.paths} for i in range(idx.size)]
 
     def case_values(self, index: int) -> dict[str, Any]:
         """{path: value} of case ``index``."""

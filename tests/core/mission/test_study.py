@@ -278,3 +278,65 @@ def test_resolve_path_describes_the_field():
     assert resolve_path("deorbit.cd").numeric  # nullable float
     assert not resolve_path("deorbit.mode").numeric
     assert not resolve_path("attitude.failed_elements").numeric
+
+
+# --- linked axes ---------------------------------------------------------------------------
+F107_LINKED = {"path": "environment.f107", "values": [70.0, 150.0], "linked": ["environment.f107a"]}
+
+
+def test_a_linked_field_takes_its_axis_value_in_every_case_and_is_a_column():
+    study = load_study({"axes": [MASS, F107_LINKED], "outputs": ["deorbit.reentry_s"]})
+    assert study.n_cases == 3 * 2
+    assert study.columns() == ["case", "status", "error", "deorbit.mass_kg", "environment.f107", "environment.f107a",
+                               "deorbit.reentry_s"]
+    assert study.column_types()["environment.f107a"] == "float"
+    table = generate_cases(study)
+    assert table.case_values(3) == {"deorbit.mass_kg": 2.0, "environment.f107": 150.0, "environment.f107a": 150.0}
+    scenario = case_scenario(study, table.case_values(0))
+    assert (scenario.environment.f107, scenario.environment.f107a) == (70.0, 70.0)
+    # sampled designs too: every draw sets both
+    lhs = load_study({"axes": [{"path": "environment.f107", "distribution": {"kind": "uniform", "low": 70, "high": 250},
+                                "linked": ["environment.f107a"]}], "design": {"kind": "lhs", "samples": 16, "seed": 3}})
+    for u in generate_cases(lhs).updates(range(16)):
+        assert u["environment.f107"] == u["environment.f107a"] and 70 <= u["environment.f107"] <= 250
+
+
+def test_a_linked_f107_study_gives_the_single_evaluation_at_f107_equal_f107a():
+    """The issue-15 case: F10.7 swept without F10.7a gave 3.65 h at F10.7 = 70 against the
+    dashboard's 10.0 h; linked, the study's row equals evaluate() at F10.7 = F10.7a = 70."""
+    from idsice_core.mission.batch import run_chunk
+    from idsice_core.mission.evaluate import evaluate
+
+    study = load_study({"axes": [{"path": "environment.f107", "values": [70.0], "linked": ["environment.f107a"]}],
+                        "outputs": ["deorbit.reentry_s"]})
+    row = run_chunk(study, [(0, generate_cases(study).case_values(0))])[0]
+    base = baseline_scenario().to_json_dict()
+    single = evaluate(load_scenario_dict(apply_updates(base, {"environment.f107": 70.0, "environment.f107a": 70.0})), ["deorbit"])
+    assert row["status"] == "ok" and row["environment.f107a"] == 70.0
+    assert row["deorbit.reentry_s"] == pytest.approx(single.deorbit.reentry_s, rel=5e-3)  # the batch's coarser Cowell steps
+    unlinked = load_study({"axes": [{"path": "environment.f107", "values": [70.0]}], "outputs": ["deorbit.reentry_s"]})
+    alone = run_chunk(unlinked, [(0, generate_cases(unlinked).case_values(0))])[0]
+    assert alone["deorbit.reentry_s"] < 0.5 * row["deorbit.reentry_s"]  # F10.7a left at 150: a much denser atmosphere
+
+
+def load_scenario_dict(data):
+    from idsice_core.mission.scenario import Scenario
+
+    return Scenario.model_validate(data)
+
+
+@pytest.mark.parametrize("axis, where, expect", [
+    ({"path": "environment.f107", "values": [70], "linked": ["environment.f107"]}, ("axes", 0, "linked", 0), "itself"),
+    ({"path": "environment.f107", "values": [70], "linked": ["environment.nope"]}, ("axes", 0, "linked", 0), "not in environment"),
+    ({"path": "environment.f107", "values": [70], "linked": ["surface.faces"]}, ("axes", 0, "linked", 0), "same type"),
+    ({"path": "environment.f107", "values": [500], "linked": ["environment.f107a"]}, ("axes", 0, "values", 0), "environment.f107"),
+])
+def test_bad_linked_fields_are_named(axis, where, expect):
+    error = one_error({"axes": [axis]})
+    assert expect in error["msg"]
+    assert tuple(error["loc"][: len(where)]) == where, error
+
+
+def test_a_linked_field_swept_by_another_axis_is_refused():
+    error = one_error({"axes": [F107_LINKED, {"path": "environment.f107a", "values": [100.0]}]})
+    assert "swept twice" in error["msg"] and error["path"] == "axes.1.path"
