@@ -87,6 +87,8 @@ class StudyCatalogueOut(_Out):
 
     outputs: dict[str, Output] = Field(description="the scalar outputs, by dotted path into the results")
     limits: dict[str, int] = Field(description="size limits of one study")
+    display_units: dict[str, dict[str, float]] = Field(
+        description="units a value may be shown in: {declared unit: {display unit: size of one display unit in the declared unit}}")
     schema_: dict = Field(alias="schema", description="JSON Schema (draft 2020-12) of a study file")
 
 

@@ -4,6 +4,7 @@
 - ``GET /studies``: every job, newest first.
 - ``GET /studies/catalogue``: the outputs a study may ask for, the limits, the JSON Schema.
 - ``GET /studies/{id}``: state and progress (cases done, failed, cases/s).
+- ``GET /studies/{id}/study``: its study file (settings and base scenario).
 - ``GET /studies/{id}/results?format=json|csv``: the finished rows (in case order; partial
   while the job runs), ``offset``/``limit`` to page.
 - ``DELETE /studies/{id}``: cancel (``purge=true`` also deletes its files).
@@ -27,6 +28,7 @@ from app.batch import StudyJob
 from app.batch.results import csv_text
 from app.http import SERVER_FILE_FIELDS, refuse_server_files
 from app.jobs import JOB_ID_PATTERN, StudyJobs
+from idsice_core.mission.results import DISPLAY_UNITS
 from idsice_core.mission.study import CATALOGUE, STUDY_LIMITS, Study, study_json_schema
 
 from app.bodies import BoundedBodyRoute
@@ -126,13 +128,20 @@ def list_studies(jobs: JobsDep) -> list[dict]:
 def catalogue() -> dict:
     """What a study may contain: the outputs (walked from the result classes, with units,
     types and cost), the size limits and the JSON Schema."""
-    return {"outputs": CATALOGUE, "limits": dict(STUDY_LIMITS), "schema": study_json_schema()}
+    return {"outputs": CATALOGUE, "limits": dict(STUDY_LIMITS), "display_units": DISPLAY_UNITS, "schema": study_json_schema()}
 
 
 @router.get("/{job_id}", response_model=StudyJobOut, responses=_NO_JOB)
 def study_status(job_id: JobId, jobs: JobsDep) -> dict:
     """State (queued, running, done, cancelled, failed, interrupted) and progress of a job."""
     return _describe(job_id, _job_or_404(jobs, job_id))
+
+
+@router.get("/{job_id}/study", response_model=Study, responses=_NO_JOB)
+def study_file(job_id: JobId, jobs: JobsDep) -> Study:
+    """The job's study file (``idsice-study/1``, canonical form, its base scenario whole): what
+    the study page shows as a loaded job's settings, and a file ``idsice sweep`` runs again."""
+    return _job_or_404(jobs, job_id).study  # the validated model as it is (a stored study is not validated again)
 
 
 #: Rows of one JSON or NDJSON answer unless ``limit`` says otherwise (CSV streams every row).

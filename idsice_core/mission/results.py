@@ -485,6 +485,18 @@ PART_RESULTS: dict[str, type[Result]] = {
 STUDY_PARTS = ("sizing", "attitude", "deorbit", "lifetime")
 
 
+#: Other units a value declared in a unit may be shown in: {declared unit: {display unit: the
+#: size of one display unit in the declared unit}}, so value_display = value / factor
+#: (``deorbit.reentry_s`` = 36000 s shows as 10 h). Pages offer these for a plot's axis
+#: (``GET /api/v1/studies/catalogue``, ``display_units``); the declared unit stays the data's.
+DISPLAY_UNITS: dict[str, dict[str, float]] = {
+    "s": {"s": 1.0, "min": 60.0, "h": 3600.0, "days": 86400.0},
+    "days": {"days": 1.0, "h": 1.0 / 24.0, "years": 365.25},
+    "m": {"m": 1.0, "mm": 1e-3, "km": 1e3},
+    "Pa": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6},
+}
+
+
 # --- walking the declarations --------------------------------------------------------------
 class FieldDoc(Result):
     """How a result field is declared: what the catalogues say of it."""

@@ -204,6 +204,23 @@ def test_catalogue_lists_outputs_and_limits(client):
     assert body["outputs"]["deorbit.reentry_s"]["unit"] == "s"
     assert body["limits"]["cases_max"] == 1_000_000
     assert body["schema"]["title"] == "IDSICE study (idsice-study/1)"
+    assert body["display_units"]["s"] == {"s": 1.0, "min": 60.0, "h": 3600.0, "days": 86400.0}
+    assert body["display_units"]["days"]["h"] == pytest.approx(1 / 24)
+
+
+def test_a_job_gives_back_its_study_file_with_linked_axes(client):
+    """What the study page shows as a loaded job's settings: the study as stored, whole."""
+    linked = {**STUDY, "base": {"deorbit": {"mass_kg": 2.5}},
+              "axes": [{"path": "environment.f107", "values": [70.0, 150.0], "linked": ["environment.f107a"]}],
+              "design": {"kind": "grid"}}
+    job = client.post("/api/v1/studies", json=linked).json()
+    assert job["columns"][3:5] == ["environment.f107", "environment.f107a"]
+    got = client.get(f"/api/v1/studies/{job['id']}/study")
+    assert got.status_code == 200, got.text
+    study = got.json()
+    assert study == load_study(linked).to_json_dict()
+    assert study["axes"][0]["linked"] == ["environment.f107a"] and study["base"]["deorbit"]["mass_kg"] == 2.5
+    assert client.get(f"/api/v1/studies/{'0' * 32}/study").status_code == 404
 
 
 def test_delete_cancels_and_resume_finishes_without_redoing_cases(gated, client, settings):
