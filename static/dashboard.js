@@ -423,6 +423,12 @@
     div.querySelector('[data-export="csv"]').addEventListener("click", () => exportCSV(key, file));
     div.querySelector('[data-export="png"]').addEventListener("click", () => exportPNG(key, file, title));
     plots[key] = { div, title, chart: null, data: null, labels: null };
+    // The chart follows its box's width (a resized window, a rotated phone).
+    new ResizeObserver(() => {
+      const p = plots[key];
+      const width = Math.max(200, div.clientWidth - 12);
+      if (p.chart && Math.abs(p.chart.width - width) > 1) p.chart.setSize({ width, height: p.chart.height });
+    }).observe(div);
   }
 
   function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null, pointsFrom = null, yLog = false } = {}) {
@@ -439,7 +445,8 @@
       return;
     }
     p.labels = names;
-    const width = Math.max(260, p.div.clientWidth - 12);
+    p.axisLabels = [xLabel, yLabel];
+    const width = Math.max(200, p.div.clientWidth - 12);
     const series = [{ label: xLabel }, ...labels.map((l, i) => ({
       label: l, stroke: COLORS[i % COLORS.length], width: 1.5, spanGaps: true,
       dash: dashedFrom != null && i >= dashedFrom && (pointsFrom == null || i < pointsFrom) ? [6, 4] : undefined,
@@ -453,11 +460,14 @@
       legend: { live: false },
     };
     if (p.chart) p.chart.destroy();
+    p.opts = opts; // the PNG export draws the same chart again, larger
     p.chart = new uPlot(opts, data, p.div.querySelector(".canvas"));
   }
 
   function column(rows, j) { return rows.map((r) => r[j]); }
-  const axisLabel = (text, path) => { const u = unit(path); return u ? `${text} (${u})` : text; };
+  // An axis label with its field's declared unit; the CSV export finds the field again by the label.
+  const AXIS_FIELDS = new Map();
+  const axisLabel = (text, path) => { const u = unit(path); const label = u ? `${text} (${u})` : text; AXIS_FIELDS.set(label, { text, path }); return label; };
 
   function drawAttitudePlots() {
     const lin = linear, cl = closed;
@@ -514,7 +524,7 @@
     if (!deorbit) return;
     const hours = val(deorbit, "deorbit.series.t_s").map((t) => t / 3600);
     const a = val(deorbit, "deorbit.series.semi_major_axis_km");
-    draw("fig12", "t (h)", unit("deorbit.series.altitude_km"), ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
+    draw("fig12", "t (h)", axisLabel("altitude", "deorbit.series.altitude_km"), ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
       [hours, a.map((x) => x - 6378.137), val(deorbit, "deorbit.series.altitude_km"), val(deorbit, "deorbit.series.perigee_alt_km"),
         val(deorbit, "deorbit.series.apogee_alt_km")],
       // The osculating perigee dives below the ground at re-entry; keep the axis at >= 0 km (the CSV has every value).
@@ -569,29 +579,112 @@
     setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 0);
   }
 
+  // CSV headers carry units: `altitude_km`, `Mx_max_Nm`. The unit is the declared unit of the
+  // axis's field (found again from the axis label, see axisLabel); a column of the y axis
+  // takes the y field's unit. A label made without a field ("t (h)") keeps the unit it names.
+  const csvName = (text) => String(text).normalize("NFKD").replace(/[²]/g, "2").replace(/[^A-Za-z0-9]+/g, "_").replace(/^_+|_+$/g, "");
+  const csvUnit = (u) => String(u).replace(/\^/g, "").replace(/[²]/g, "2").replace(/\s+/g, "").replace(/[^A-Za-z0-9/%]+/g, "_").replace(/\//g, "_per_");
+  function axisParts(label) {
+    const known = AXIS_FIELDS.get(label);
+    if (known) { const u = F(known.path).unit; return { text: known.text, unit: u === "-" ? "" : u }; }
+    const m = /^(.*) \(([^()]+)\)$/.exec(label || "");
+    return m ? { text: m[1], unit: m[2] } : { text: label || "", unit: "" };
+  }
+  function csvHeaders(p) {
+    const [x, y] = p.axisLabels.map(axisParts);
+    const name = (text, u) => (u ? `${csvName(text)}_${csvUnit(u)}` : csvName(text));
+    return [name(x.text, x.unit), ...p.labels.slice(1).map((l) => name(l, y.unit))];
+  }
   function plotCSV(key) {
     const p = plots[key];
     if (!p.data) return null;
-    const esc = (s) => `"${String(s).replace(/"/g, '""')}"`;
-    const lines = [p.labels.map(esc).join(",")];
+    const lines = [csvHeaders(p).join(",")];
     for (let i = 0; i < p.data[0].length; i++) lines.push(p.data.map((col) => (col[i] == null ? "" : col[i])).join(","));
     return lines.join("\n") + "\n";
   }
   function exportCSV(key, file) {
     const text = plotCSV(key);
-    if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv" }));
+    if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv;charset=utf-8" }));
   }
-  function exportPNG(key, file, title) {
+
+  // PNG for a report: the chart drawn again at 2x the device pixel ratio (at least 1200 px wide),
+  // with the title above it and the legend under it drawn with the 2D context (uPlot's own
+  // legend is HTML, not on its canvas). The axes, their labels and units are uPlot's.
+  const EXPORT_MIN_PX = 1200;
+  function exportLayout(p, title) {
+    const dpr = window.devicePixelRatio || 1;
+    const widthPx = Math.max(EXPORT_MIN_PX, Math.round(2 * dpr * p.chart.width));
+    const k = widthPx / dpr / p.chart.width; // CSS scale of the export chart (>= 2)
+    return { dpr, k, widthPx, title };
+  }
+  async function renderExport(p, layout) {
+    const { dpr, k } = layout;
+    const font = (px, bold = "") => `${bold}${Math.round(px * k)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
+    const series = p.opts.series.map((sr, i) => (i === 0 ? sr : {
+      ...sr, width: (sr.width || 1) * k, dash: sr.dash ? sr.dash.map((d) => d * k) : undefined,
+      points: sr.points && sr.points.show ? { ...sr.points, size: sr.points.size * k, width: k } : sr.points,
+    }));
+    const axes = p.opts.axes.map((a) => ({ ...a, size: (a.size || 50) * k, gap: 5 * k, labelSize: 20 * k, labelGap: 2 * k,
+      font: font(12), labelFont: font(12, "bold "), ticks: { size: 8 * k, width: k }, grid: { width: k, stroke: "rgba(0,0,0,0.07)" } }));
+    const holder = document.createElement("div");
+    holder.style.cssText = "position:fixed;left:-100000px;top:0;";
+    document.body.appendChild(holder);
+    let drawn;
+    const ready = new Promise((resolve) => { drawn = resolve; });
+    const hooks = { ...(p.opts.hooks || {}), draw: [...((p.opts.hooks || {}).draw || []), () => drawn()] };
+    const chart = new uPlot({ ...p.opts, width: Math.round(layout.widthPx / dpr), height: Math.round(p.opts.height * k), series, axes,
+      legend: { show: false }, cursor: { show: false }, hooks }, p.data, holder);
+    await ready; // uPlot draws in a microtask
+    const plot = chart.ctx.canvas;
+    const out = document.createElement("canvas");
+    const ctx = out.getContext("2d");
+    const px = (css) => css * k * dpr; // export pixels of a CSS pixel of the on-screen chart
+    // the legend: swatches and labels in rows
+    ctx.font = `${Math.round(11 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
+    const items = p.opts.series.slice(1).map((sr, i) => ({ sr, label: p.labels[i + 1], w: px(30) + ctx.measureText(p.labels[i + 1]).width + px(16) }));
+    const rows = [[]];
+    let used = px(10);
+    for (const it of items) {
+      if (used + it.w > plot.width - px(10) && rows[rows.length - 1].length) { rows.push([]); used = px(10); }
+      rows[rows.length - 1].push(it);
+      used += it.w;
+    }
+    const titleH = px(26), rowH = px(18);
+    out.width = plot.width;
+    out.height = titleH + plot.height + px(8) + rows.length * rowH + px(6);
+    ctx.fillStyle = "#fff";
+    ctx.fillRect(0, 0, out.width, out.height);
+    ctx.fillStyle = "#1d2330";
+    ctx.textBaseline = "middle";
+    ctx.font = `bold ${Math.round(14 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
+    ctx.fillText(layout.title, px(10), titleH / 2);
+    ctx.drawImage(plot, 0, titleH);
+    ctx.font = `${Math.round(11 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
+    rows.forEach((row, r) => {
+      let x = px(10);
+      const y = titleH + plot.height + px(8) + r * rowH + rowH / 2;
+      for (const { sr, label, w } of row) {
+        ctx.strokeStyle = ctx.fillStyle = sr.stroke || "#000";
+        ctx.lineWidth = Math.max(2, (sr.width || 1) * k) * dpr;
+        if (sr.paths) { ctx.beginPath(); ctx.arc(x + px(12), y, px(4), 0, 2 * Math.PI); ctx.fill(); }
+        else { ctx.setLineDash(sr.dash ? sr.dash.map((d) => d * k * dpr) : []); ctx.beginPath(); ctx.moveTo(x, y); ctx.lineTo(x + px(24), y); ctx.stroke(); ctx.setLineDash([]); }
+        ctx.fillStyle = "#1d2330";
+        ctx.fillText(label, x + px(30), y);
+        x += w;
+      }
+    });
+    chart.destroy();
+    holder.remove();
+    return { canvas: out, legend: items.map((it) => it.label), axes: p.axisLabels, width: out.width, height: out.height,
+      legend_top: titleH + plot.height, title_height: titleH };
+  }
+  async function exportPNG(key, file, title) {
     const p = plots[key];
     if (!p.chart) return;
-    const src = p.chart.ctx.canvas;
-    const out = document.createElement("canvas");
-    out.width = src.width; out.height = src.height + 30;
-    const ctx = out.getContext("2d");
-    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, out.width, out.height);
-    ctx.fillStyle = "#1d2330"; ctx.font = "16px sans-serif"; ctx.fillText(title, 10, 20);
-    ctx.drawImage(src, 0, 30);
-    out.toBlob((blob) => download(`${file}.png`, blob), "image/png");
+    const done = await renderExport(p, exportLayout(p, title));
+    const { canvas, ...layout } = done; // what was drawn where (read by tests/browser/test_exports.py)
+    p.div.dataset.export = JSON.stringify({ title, ...layout });
+    canvas.toBlob((blob) => download(`${file}.png`, blob), "image/png");
   }
 
   // ---- playback ---------------------------------------------------------------------------

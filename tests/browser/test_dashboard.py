@@ -249,7 +249,7 @@ def test_plot_exports(new_browser, open_dashboard):
         dash.page.click("#plot-fig8 [data-export=csv]")
     lines = open(info.value.path()).read().splitlines()
     assert info.value.suggested_filename == "fig8-cd-altitude.csv"
-    assert lines[0] == '"altitude (km)","Cd (Eq. 28)"'
+    assert lines[0] == "altitude_km,Cd_Eq_28"  # units in the names (tests/browser/test_exports.py)
     rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
     assert rows[0, 0] == 150.0 and rows[-1, 0] == 1000.0 and np.all((rows[:, 1] > 2.0) & (rows[:, 1] < 2.6))
     with dash.page.expect_download() as info:
