@@ -607,83 +607,15 @@
     if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv;charset=utf-8" }));
   }
 
-  // PNG for a report: the chart drawn again at 2x the device pixel ratio (at least 1200 px wide),
-  // with the title above it and the legend under it drawn with the 2D context (uPlot's own
-  // legend is HTML, not on its canvas). The axes, their labels and units are uPlot's.
-  const EXPORT_MIN_PX = 1200;
-  function exportLayout(p, title) {
-    const dpr = window.devicePixelRatio || 1;
-    const widthPx = Math.max(EXPORT_MIN_PX, Math.round(2 * dpr * p.chart.width));
-    const k = widthPx / dpr / p.chart.width; // CSS scale of the export chart (>= 2)
-    return { dpr, k, widthPx, title };
-  }
-  async function renderExport(p, layout) {
-    const { dpr, k } = layout;
-    const font = (px, bold = "") => `${bold}${Math.round(px * k)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
-    const series = p.opts.series.map((sr, i) => (i === 0 ? sr : {
-      ...sr, width: (sr.width || 1) * k, dash: sr.dash ? sr.dash.map((d) => d * k) : undefined,
-      points: sr.points && sr.points.show ? { ...sr.points, size: sr.points.size * k, width: k } : sr.points,
-    }));
-    const axes = p.opts.axes.map((a) => ({ ...a, size: (a.size || 50) * k, gap: 5 * k, labelSize: 20 * k, labelGap: 2 * k,
-      font: font(12), labelFont: font(12, "bold "), ticks: { size: 8 * k, width: k }, grid: { width: k, stroke: "rgba(0,0,0,0.07)" } }));
-    const holder = document.createElement("div");
-    holder.style.cssText = "position:fixed;left:-100000px;top:0;";
-    document.body.appendChild(holder);
-    let drawn;
-    const ready = new Promise((resolve) => { drawn = resolve; });
-    const hooks = { ...(p.opts.hooks || {}), draw: [...((p.opts.hooks || {}).draw || []), () => drawn()] };
-    const chart = new uPlot({ ...p.opts, width: Math.round(layout.widthPx / dpr), height: Math.round(p.opts.height * k), series, axes,
-      legend: { show: false }, cursor: { show: false }, hooks }, p.data, holder);
-    await ready; // uPlot draws in a microtask
-    const plot = chart.ctx.canvas;
-    const out = document.createElement("canvas");
-    const ctx = out.getContext("2d");
-    const px = (css) => css * k * dpr; // export pixels of a CSS pixel of the on-screen chart
-    // the legend: swatches and labels in rows
-    ctx.font = `${Math.round(11 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
-    const items = p.opts.series.slice(1).map((sr, i) => ({ sr, label: p.labels[i + 1], w: px(30) + ctx.measureText(p.labels[i + 1]).width + px(16) }));
-    const rows = [[]];
-    let used = px(10);
-    for (const it of items) {
-      if (used + it.w > plot.width - px(10) && rows[rows.length - 1].length) { rows.push([]); used = px(10); }
-      rows[rows.length - 1].push(it);
-      used += it.w;
-    }
-    const titleH = px(26), rowH = px(18);
-    out.width = plot.width;
-    out.height = titleH + plot.height + px(8) + rows.length * rowH + px(6);
-    ctx.fillStyle = "#fff";
-    ctx.fillRect(0, 0, out.width, out.height);
-    ctx.fillStyle = "#1d2330";
-    ctx.textBaseline = "middle";
-    ctx.font = `bold ${Math.round(14 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
-    ctx.fillText(layout.title, px(10), titleH / 2);
-    ctx.drawImage(plot, 0, titleH);
-    ctx.font = `${Math.round(11 * k * dpr)}px system-ui, -apple-system, "Segoe UI", Roboto, sans-serif`;
-    rows.forEach((row, r) => {
-      let x = px(10);
-      const y = titleH + plot.height + px(8) + r * rowH + rowH / 2;
-      for (const { sr, label, w } of row) {
-        ctx.strokeStyle = ctx.fillStyle = sr.stroke || "#000";
-        ctx.lineWidth = Math.max(2, (sr.width || 1) * k) * dpr;
-        if (sr.paths) { ctx.beginPath(); ctx.arc(x + px(12), y, px(4), 0, 2 * Math.PI); ctx.fill(); }
-        else { ctx.setLineDash(sr.dash ? sr.dash.map((d) => d * k * dpr) : []); ctx.beginPath(); ctx.moveTo(x, y); ctx.lineTo(x + px(24), y); ctx.stroke(); ctx.setLineDash([]); }
-        ctx.fillStyle = "#1d2330";
-        ctx.fillText(label, x + px(30), y);
-        x += w;
-      }
-    });
-    chart.destroy();
-    holder.remove();
-    return { canvas: out, legend: items.map((it) => it.label), axes: p.axisLabels, width: out.width, height: out.height,
-      legend_top: titleH + plot.height, title_height: titleH };
-  }
+  // PNG for a report: static/plot-export.js draws the chart again at 2x the device pixel
+  // ratio (at least 1200 px wide), with the title above and the legend under it.
   async function exportPNG(key, file, title) {
     const p = plots[key];
     if (!p.chart) return;
-    const done = await renderExport(p, exportLayout(p, title));
-    const { canvas, ...layout } = done; // what was drawn where (read by tests/browser/test_exports.py)
-    p.div.dataset.export = JSON.stringify({ title, ...layout });
+    const legend = p.opts.series.slice(1).map((sr, i) => ({ label: p.labels[i + 1], stroke: sr.stroke, width: sr.width, dash: sr.dash,
+      points: Boolean(sr.paths) }));
+    const { canvas, ...layout } = await IdsicePlotExport.render(p.opts, p.data, { title, cssWidth: p.chart.width, legend });
+    p.div.dataset.export = JSON.stringify({ title, axes: p.axisLabels, ...layout }); // read by tests/browser/test_exports.py
     canvas.toBlob((blob) => download(`${file}.png`, blob), "image/png");
   }
 

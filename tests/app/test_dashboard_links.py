@@ -10,8 +10,8 @@ from app.server import create_app
 def test_dashboard_links_resolve():
     with TestClient(create_app(), base_url="http://127.0.0.1") as client:
         page = client.get("/").text
-        links = set(re.findall(r'<a class="button" href="([^"]+)"', page))
-        assert links == {"study.html", "docs"}
+        links = set(re.findall(r'<a class="button"[^>]* href="([^"]+)"', page))
+        assert links == {"study.html#from=dashboard", "docs"}  # the study page starts from the current design
         for link in links:
-            answer = client.get("/" + link)
+            answer = client.get("/" + link.split("#")[0])
             assert answer.status_code == 200 and "<html" in answer.text.lower()
