@@ -197,7 +197,8 @@ function studyFromForm() {
  *  (its first two axes; a values axis shows its first and last value). */
 function formFromStudy(study) {
   $("study-name").value = study.name || "";
-  setBase(study.base || null, study.base ? `the study's own (${study.base.name || "unnamed"})` : null);
+  const own = study.base && JSON.stringify(study.base) !== JSON.stringify(state.baseline) ? study.base : null;
+  setBase(own, own ? `the study's own (${own.name || "unnamed"})` : null);
   $("design-kind").value = study.design.kind;
   if (study.design.kind !== "grid") {
     $("design-samples").value = study.design.samples;

@@ -1,7 +1,9 @@
 """Regenerate the dashboard screenshots (one per mode) with the real server and headless Chromium.
 
 Run from the repository root: ``python docs/screenshots/make_screenshots.py``. It starts
-``python -m app.server`` on free loopback ports and writes ``docs/screenshots/<mode>.png``.
+``python -m app.server`` on free loopback ports and writes ``docs/screenshots/<mode>.png``, and
+the phone layout (390 x 844): ``phone.png`` (the dashboard's first screen) and
+``phone-study.png`` (the study page with a linked F10.7 heat map, the whole page).
 """
 
 from __future__ import annotations
@@ -52,16 +54,11 @@ def main() -> int:
     with running_server() as url, sync_playwright() as p, fresh_chromium(p, {"width": 1400, "height": 1000}) as ctx:
         page = ctx.new_page()
         page.goto(url + "/")
-        page.wait_for_selector("body[data-ready='1']", timeout=120_000)
-        page.wait_for_function("document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
-        page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=60_000)
-        close = page.frame_locator("#viewer").locator(".mantine-Notification-closeButton")
-        if close.count():
-            close.first.click()  # the "software WebGL" notice of headless Chromium
+        _ready(page)
         for name, mode, view, fraction, exaggeration in SHOTS:
             page.select_option("#ctl-view", view)
             page.select_option("#ctl-mode", mode)
-            page.wait_for_function("document.body.dataset.shownSeq === String(window.idsice.seq())")
+            page.wait_for_function("() => document.body.dataset.shownSeq === String(window.idsice.seq())")
             page.eval_on_selector("#ctl-exaggeration", "(el, v) => { el.value = String(v); el.dispatchEvent(new Event('input')); }",
                                   float(np.log10(exaggeration)))
             if fraction:
@@ -70,7 +67,42 @@ def main() -> int:
             _wait_still(page)
             page.screenshot(path=str(HERE / f"{name}.png"), full_page=True)
             print("wrote", HERE / f"{name}.png")
+        _phone(ctx, url)
     return 0
+
+
+def _ready(page) -> None:
+    page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+    page.wait_for_function("() => document.body.dataset.refinedSeq === String(window.idsice.scenarioSeq())", timeout=300_000)
+    page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=60_000)
+    close = page.frame_locator("#viewer").locator(".mantine-Notification-closeButton")
+    if close.count():
+        close.first.click()  # the "software WebGL" notice of headless Chromium
+
+
+def _phone(ctx, url: str) -> None:
+    """The phone layout: the dashboard's first screen, and the study page whole."""
+    import httpx
+
+    page = ctx.new_page()
+    page.set_viewport_size(PHONE)
+    page.goto(url + "/")
+    _ready(page)
+    _wait_still(page)
+    page.screenshot(path=str(HERE / "phone.png"))
+    print("wrote", HERE / "phone.png")
+    job = httpx.post(url + "/api/v1/studies", timeout=60, json={
+        "name": "re-entry against mass and F10.7 = F10.7a",
+        "axes": [{"path": "deorbit.mass_kg", "range": {"start": 1.5, "stop": 2.5, "num": 5}},
+                 {"path": "environment.f107", "range": {"start": 70, "stop": 250, "num": 4}, "linked": ["environment.f107a"]}],
+        "outputs": ["deorbit.reentry_s"]}).json()
+    page.goto(f"{url}/study.html#job={job['id']}")
+    page.wait_for_function("() => (document.querySelector('#plot').dataset.drawn || '').length > 0", timeout=300_000)
+    page.screenshot(path=str(HERE / "phone-study.png"), full_page=True)
+    print("wrote", HERE / "phone-study.png")
+
+
+PHONE = {"width": 390, "height": 844}
 
 
 if __name__ == "__main__":

@@ -15,3 +15,13 @@ def test_dashboard_links_resolve():
         for link in links:
             answer = client.get("/" + link.split("#")[0])
             assert answer.status_code == 200 and "<html" in answer.text.lower()
+
+
+def test_the_study_page_points_at_the_examples_that_exist():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    page = (root / "static" / "study.html").read_text(encoding="utf-8")
+    named = set(re.findall(r"<code>([a-z0-9-]+\.json)</code>", page))
+    assert "<code>examples/</code>" in page and {"monte-carlo-study.json", "launch-date-sweep.json"} <= named
+    assert all((root / "examples" / name).is_file() for name in named), named
