@@ -106,8 +106,9 @@ def test_a_study_starts_from_the_dashboard_design(new_browser, open_dashboard):
     dash.set_number("sail_scale", 2.0)
     dash.wait_settled()
     scenario = dash.page.evaluate("() => window.idsice.state().scenario")
-    dash.page.click("#btn-study")
     page = dash.page
+    with page.expect_navigation(url="**/study.html#from=dashboard"):
+        page.click("#btn-study")
     page.wait_for_selector("body[data-ready='1']", timeout=60_000)
     assert "the dashboard's design" in page.inner_text("#base-line")
     assert page.locator("#axis1-path option[value='spacecraft.sail_scale']").inner_text() == "spacecraft.sail_scale (base 2)"
