@@ -213,3 +213,22 @@ def test_a_loaded_job_shows_its_settings_and_a_finished_one_can_be_deleted(new_b
         assert all(j["id"] != job_id for j in http.get("/api/v1/studies").json())
     page.wait_for_function("(id) => ![...document.querySelectorAll('#jobs li')].some((li) => li.dataset.id === id)", arg=job_id)
     assert page.locator("#table tr").count() == 0 and page.locator("#delete").is_disabled()
+
+
+def test_an_example_study_file_runs_from_the_page(new_browser, server_url):
+    """/study.html points at examples/; "Run a study file" runs one as it is (three axes here)."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "monte-carlo-study.json"
+    study = load_study(example.read_bytes())
+    page = new_browser().new_page()
+    open_study_page(page, server_url + "/study.html")
+    assert "examples/" in page.inner_text("[data-testid=examples-hint]")
+    page.set_input_files("#study-file", str(example))
+    page.wait_for_function("() => (document.body.dataset.settingsOf || '').length === 32", timeout=60_000)
+    wait_done(page, timeout_ms=300_000)
+    settings = page.inner_text("#job-settings")
+    assert f"Latin hypercube, {study.design.samples} samples, seed {study.design.seed}" in settings
+    assert "Axis 3" in settings and "linked: environment.f107a" in settings
+    assert page.inner_text("#job-line").split()[1] == f"{study.n_cases}/{study.n_cases}"
+    assert page.locator("#colorbar").is_visible()  # the first two axes as a coloured scatter
