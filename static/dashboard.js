@@ -563,6 +563,12 @@
     div.querySelector('[data-export="csv"]').addEventListener("click", () => exportCSV(key, file));
     div.querySelector('[data-export="png"]').addEventListener("click", () => exportPNG(key, file, title));
     plots[key] = { div, title, chart: null, data: null, labels: null };
+    // The chart follows its box's width (a resized window, a rotated phone).
+    new ResizeObserver(() => {
+      const p = plots[key];
+      const width = Math.max(200, div.clientWidth - 12);
+      if (p.chart && Math.abs(p.chart.width - width) > 1) p.chart.setSize({ width, height: p.chart.height });
+    }).observe(div);
   }
 
   function draw(key, xLabel, yLabel, labels, data, { dashedFrom = null, yRange = null, pointsFrom = null, yLog = false } = {}) {
@@ -581,7 +587,8 @@
       return;
     }
     p.labels = names;
-    const width = Math.max(260, p.div.clientWidth - 12);
+    p.axisLabels = [xLabel, yLabel];
+    const width = Math.max(200, p.div.clientWidth - 12);
     const series = [{ label: xLabel }, ...labels.map((l, i) => ({
       label: l, stroke: COLORS[i % COLORS.length], width: 1.5, spanGaps: true,
       dash: dashedFrom != null && i >= dashedFrom && (pointsFrom == null || i < pointsFrom) ? [6, 4] : undefined,
@@ -596,11 +603,14 @@
       legend: { live: false },
     };
     if (p.chart) p.chart.destroy();
+    p.opts = opts; // the PNG export draws the same chart again, larger
     p.chart = new uPlot(opts, data, p.div.querySelector(".canvas"));
   }
 
   function column(rows, j) { return rows.map((r) => r[j]); }
-  const axisLabel = (text, path) => { const u = unit(path); return u ? `${text} (${u})` : text; };
+  // An axis label with its field's declared unit; the CSV export finds the field again by the label.
+  const AXIS_FIELDS = new Map();
+  const axisLabel = (text, path) => { const u = unit(path); const label = u ? `${text} (${u})` : text; AXIS_FIELDS.set(label, { text, path }); return label; };
 
   function drawAttitudePlots() {
     const lin = linear, cl = closed;
@@ -657,7 +667,7 @@
     if (!deorbit) return;
     const hours = val(deorbit, "deorbit.series.t_s").map((t) => t / 3600);
     const a = val(deorbit, "deorbit.series.semi_major_axis_km");
-    draw("fig12", "t (h)", unit("deorbit.series.altitude_km"), ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
+    draw("fig12", "t (h)", axisLabel("altitude", "deorbit.series.altitude_km"), ["semi-major axis − 6378.137", "altitude", "perigee", "apogee"],
       [hours, a.map((x) => x - 6378.137), val(deorbit, "deorbit.series.altitude_km"), val(deorbit, "deorbit.series.perigee_alt_km"),
         val(deorbit, "deorbit.series.apogee_alt_km")],
       // The osculating perigee dives below the ground at re-entry; keep the axis at >= 0 km (the CSV has every value).
@@ -712,29 +722,44 @@
     setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 0);
   }
 
+  // CSV headers carry units: `altitude_km`, `Mx_max_Nm`. The unit is the declared unit of the
+  // axis's field (found again from the axis label, see axisLabel); a column of the y axis
+  // takes the y field's unit. A label made without a field ("t (h)") keeps the unit it names.
+  const csvName = (text) => String(text).normalize("NFKD").replace(/[²]/g, "2").replace(/[^A-Za-z0-9]+/g, "_").replace(/^_+|_+$/g, "");
+  const csvUnit = (u) => String(u).replace(/\^/g, "").replace(/[²]/g, "2").replace(/\s+/g, "").replace(/[^A-Za-z0-9/%]+/g, "_").replace(/\//g, "_per_");
+  function axisParts(label) {
+    const known = AXIS_FIELDS.get(label);
+    if (known) { const u = F(known.path).unit; return { text: known.text, unit: u === "-" ? "" : u }; }
+    const m = /^(.*) \(([^()]+)\)$/.exec(label || "");
+    return m ? { text: m[1], unit: m[2] } : { text: label || "", unit: "" };
+  }
+  function csvHeaders(p) {
+    const [x, y] = p.axisLabels.map(axisParts);
+    const name = (text, u) => (u ? `${csvName(text)}_${csvUnit(u)}` : csvName(text));
+    return [name(x.text, x.unit), ...p.labels.slice(1).map((l) => name(l, y.unit))];
+  }
   function plotCSV(key) {
     const p = plots[key];
     if (!p.data) return null;
-    const esc = (s) => `"${String(s).replace(/"/g, '""')}"`;
-    const lines = [p.labels.map(esc).join(",")];
+    const lines = [csvHeaders(p).join(",")];
     for (let i = 0; i < p.data[0].length; i++) lines.push(p.data.map((col) => (col[i] == null ? "" : col[i])).join(","));
     return lines.join("\n") + "\n";
   }
   function exportCSV(key, file) {
     const text = plotCSV(key);
-    if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv" }));
+    if (text) download(`${file}.csv`, new Blob([text], { type: "text/csv;charset=utf-8" }));
   }
-  function exportPNG(key, file, title) {
+
+  // PNG for a report: static/plot-export.js draws the chart again at 2x the device pixel
+  // ratio (at least 1200 px wide), with the title above and the legend under it.
+  async function exportPNG(key, file, title) {
     const p = plots[key];
     if (!p.chart) return;
-    const src = p.chart.ctx.canvas;
-    const out = document.createElement("canvas");
-    out.width = src.width; out.height = src.height + 30;
-    const ctx = out.getContext("2d");
-    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, out.width, out.height);
-    ctx.fillStyle = "#1d2330"; ctx.font = "16px sans-serif"; ctx.fillText(title, 10, 20);
-    ctx.drawImage(src, 0, 30);
-    out.toBlob((blob) => download(`${file}.png`, blob), "image/png");
+    const legend = p.opts.series.slice(1).map((sr, i) => ({ label: p.labels[i + 1], stroke: sr.stroke, width: sr.width, dash: sr.dash,
+      points: Boolean(sr.paths) }));
+    const { canvas, ...layout } = await IdsicePlotExport.render(p.opts, p.data, { title, cssWidth: p.chart.width, legend });
+    p.div.dataset.export = JSON.stringify({ title, axes: p.axisLabels, ...layout }); // read by tests/browser/test_exports.py
+    canvas.toBlob((blob) => download(`${file}.png`, blob), "image/png");
   }
 
   // ---- playback ---------------------------------------------------------------------------
