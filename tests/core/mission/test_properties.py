@@ -87,9 +87,10 @@ def examples(ci_count: int) -> int:
     return max(1, int(round(ci_count * SCALE)))
 
 
-def property_settings(ci_count: int, **kwargs) -> settings:
-    """Hypothesis settings of these tests: scaled count, no deadline, no database, fresh seeds."""
-    return settings(max_examples=examples(ci_count), deadline=None, database=None, derandomize=False,
+def property_settings(ci_count: int, *, derandomize: bool = False, **kwargs) -> settings:
+    """Hypothesis settings of these tests: scaled count, no deadline, no database, fresh seeds
+    (``derandomize``: the same draws every run, for the fast loop's few examples)."""
+    return settings(max_examples=examples(ci_count), deadline=None, database=None, derandomize=derandomize,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large], **kwargs)
 
 
@@ -112,10 +113,13 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
     return early (invalid, outside the property's domain) must not pass having checked nothing.
 
     With ``fast``, the test is marked ``slow`` and a variant of ``fast`` examples (scaled the
-    same way) for the fast loop is its attribute ``.fast``: bind it to a module-level name.
+    same way) for the fast loop is its attribute ``.fast``: bind it to a module-level name. The
+    fast variant draws the same examples every run: with 20 draws the share of a fresh sample
+    would fall under ``share`` now and then (a binomial tail of a few per cent), and the fast
+    loop must not flake; the full count draws fresh seeds.
     """
     def decorate(check):
-        def variant(count: int):
+        def variant(count: int, derandomize: bool = False):
             def counted(*args, **kwargs):
                 _Tally.this_draw = False
                 check(*args, **kwargs)
@@ -124,7 +128,7 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
                 _Tally.drawn += 1
                 _Tally.reached += _Tally.this_draw
 
-            test = property_settings(count)(given(**strategies)(functools.wraps(check)(counted)))
+            test = property_settings(count, derandomize=derandomize)(given(**strategies)(functools.wraps(check)(counted)))
 
             @functools.wraps(test)  # keeps hypothesis' attributes: its pytest plugin and statistics see a @given test
             def run(*args, **kwargs):
@@ -140,7 +144,7 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
         full = variant(ci_count)
         if fast is not None:
             full = pytest.mark.slow(full)
-            full.fast = variant(fast)
+            full.fast = variant(fast, derandomize=True)
             full.fast.__name__ = check.__name__ + "_fast"
         return full
 
