@@ -208,6 +208,7 @@ class ViewerGuard:
 
     def _run(self) -> None:
         loop = self._loop = asyncio.new_event_loop()
+        asyncio.set_event_loop(loop)  # this thread's loop: gather() below looks it up when nothing is pending
         try:
             self._server = loop.run_until_complete(asyncio.start_server(self._handle, self.host, self.requested_port,
                                                                         limit=MAX_HEAD_BYTES, reuse_address=True))

@@ -77,18 +77,18 @@ def test_pin_a_change_the_sail_scale_and_compare_with_the_core(new_browser, open
     inputs = dash.page.eval_on_selector_all("#cmp-inputs tbody tr[data-path]", """rows => rows.map((tr) => [tr.dataset.path,
         JSON.parse(tr.querySelector('td.a').dataset.value), JSON.parse(tr.querySelector('td.b').dataset.value)])""")
     assert inputs == [["spacecraft.sail_scale", 1, 2]]
-    # every plot draws A beside B, named "A: ..." in its legend
+    # every plot draws A beside B, named "A: ..." in its legend and A_... in its CSV (headers with units)
     for key in PLOTS:
         header = dash.page.evaluate("(k) => window.idsice.plotCSV(k).split('\\n')[0]", key)
-        labels = json.loads(f"[{header}]")
-        own = [l for l in labels[1:] if not l.startswith("A: ")]
-        assert own and [l for l in labels if l.startswith("A: ")] == [f"A: {l}" for l in own], key
+        labels = header.split(",")
+        own = [l for l in labels[1:] if not l.startswith("A_")]
+        assert own and [l for l in labels if l.startswith("A_")] == [f"A_{l}" for l in own], key
     # Fig. 14's two design points: A's and B's largest torque, as the core's sizing gives them
     rows = dash.page.evaluate("() => window.idsice.plotCSV('fig14')").strip().split("\n")
-    labels = json.loads(f"[{rows[0]}]")
+    labels = rows[0].split(",")
     col = lambda name: [float(r.split(",")[labels.index(name)]) for r in rows[1:] if r.split(",")[labels.index(name)] != ""]
-    assert col("this design (largest axis)") == [pytest.approx(max(core_b["sizing.max_torque_Nm"]), rel=1e-12)]
-    assert col("A: this design (largest axis)") == [pytest.approx(max(core_a["sizing.max_torque_Nm"]), rel=1e-12)]
+    assert col("this_design_largest_axis_Nm") == [pytest.approx(max(core_b["sizing.max_torque_Nm"]), rel=1e-12)]
+    assert col("A_this_design_largest_axis_Nm") == [pytest.approx(max(core_a["sizing.max_torque_Nm"]), rel=1e-12)]
     # A is dashed: solid twins get long dashes, dashed twins (the linear model of Fig. 9) short ones
     assert dash.page.evaluate("() => window.IDSICE.compare.dashOf('A: altitude')") == [7, 4]
     assert dash.page.evaluate("() => window.IDSICE.compare.dashOf('A: roll (linear)')") == [2, 3]
@@ -115,7 +115,7 @@ def test_the_comparison_survives_a_share_link(new_browser, open_dashboard, core_
         _assert_equal(after[path][1], core_b[path], f"B {path}")
         assert after[path] == before[path], path
     assert fresh.page.evaluate("() => window.IDSICE.getScenario().spacecraft.sail_scale") == 2
-    assert "A: altitude" in fresh.page.evaluate("() => window.idsice.plotCSV('fig12').split('\\n')[0]")
+    assert "A_altitude_km" in fresh.page.evaluate("() => window.idsice.plotCSV('fig12').split('\\n')[0]").split(",")
     # clearing A takes it out of the plots and of the link
     fresh.page.click("[data-testid=btn-clear-a]")
     fresh.page.wait_for_function("() => !window.idsice.plotCSV('fig12').split('\\n')[0].includes('A: ')")

@@ -272,7 +272,7 @@ def test_the_small_things(new_browser, open_dashboard):
     for key in ("fig14", "frame"):
         title = dash.page.locator(f"#plot-{key} h3").inner_text()
         header = dash.page.evaluate(f"() => window.idsice.plotCSV('{key}')").splitlines()[0]
-        assert "against total sail area" in title and header.startswith('"total sail area (m²)"'), (title, header)
+        assert "against total sail area" in title and header.startswith("total_sail_area_m2,"), (title, header)
     # the re-entry and the lifetime in one readable unit (hours for the baseline's 3.26 h)
     deorbit, life = ev.evaluate_deorbit(baseline_scenario()), ev.evaluate_lifetime(baseline_scenario())
     assert dash.metric("reentry") == js_duration(deorbit.reentry_s) == "3.26 h"

@@ -75,7 +75,7 @@ def test_the_report_button_opens_the_servers_report(new_browser, open_dashboard)
     report = opened.value
     report.wait_for_selector("section#failures", timeout=180_000)
     assert report.url.endswith("/report") and "/api/v1/scenarios/" in report.url
-    assert report.locator("section#summary table tbody tr").count() == 4
+    assert report.locator("section#summary table.verdicts tbody tr").count() == 4  # one row per rule
     with dash.page.expect_download(timeout=60_000) as download:
         dash.page.select_option("#ephemeris-format", "oem")
         dash.page.click("#btn-ephemeris")
