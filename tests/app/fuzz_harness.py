@@ -221,7 +221,8 @@ def error_problems(case, response) -> list[str]:
             problems.append(f"{status} path {path!r} is not loc[1:] dotted: {item}")
         if not isinstance(msg, str) or not msg or not isinstance(kind, str) or not kind:
             problems.append(f"{status} item without msg or type: {item}")
-        if status == 422 and not _is_negative(case):
+        if status == 422 and not _is_negative(case) and kind != "too_many_errors":
+            # (the count closing a capped answer, issue 17, names the body: the items before it name fields)
             if len(loc) < 2:
                 problems.append(f"422 to a valid request names no field (loc {loc!r}): {item}")
             elif not _names_a_field(case, loc):

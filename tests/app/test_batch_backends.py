@@ -23,8 +23,9 @@ from app.jobs import STUDY_NICE, StudyJobs
 from idsice_core.mission.study import generate_cases, load_study
 
 REPO = Path(__file__).resolve().parents[2]
-#: Total mass m1 + 2n m2 + n m3 + m4 of the baseline without the CubeSat: 8 x 0.0125 + 0.57 kg.
-MASS_BESIDES_CUBESAT_KG = 8 * 0.0125 + 0.57
+#: Total mass m1 + 2n m2 + n m3 + m4 of the baseline without the CubeSat: 8 motors x 0.0125 kg,
+#: the frame's 0.57 kg and four sails of 16 m^2 of Kapton film at 0.01065 kg/m^2.
+MASS_BESIDES_CUBESAT_KG = 8 * 0.0125 + 0.57 + 4 * 16.0 * 0.01065
 STUDY = {"axes": [{"path": "spacecraft.cubesat_mass_kg", "values": [1.0, 1.33, 2.0, 3.5]}], "outputs": ["sizing.total_mass_kg"]}
 
 #: Each test starts a pool of worker processes (~2 CPU-s each, 5-10 s on a shared machine).
@@ -128,7 +129,7 @@ def test_consecutive_study_jobs_share_niced_workers_which_go_after_an_idle_while
             status = jobs.job(job_id).status()
             assert status["state"] == "done" and status["backend"] == "processes" and status["n_done"] == 4
         masses = [row["sizing.total_mass_kg"] for row in jobs.job(second).rows()]
-        assert masses == [c + MASS_BESIDES_CUBESAT_KG for c in STUDY["axes"][0]["values"]]
+        assert masses == pytest.approx([c + MASS_BESIDES_CUBESAT_KG for c in STUDY["axes"][0]["values"]], rel=1e-12)
         assert jobs.job(first).rows() == jobs.job(second).rows()
         # a last job arms the idle timer with a short wait: no close(), the timer ends the workers
         monkeypatch.setattr(studies, "POOL_IDLE_S", 0.5)

@@ -88,7 +88,10 @@ def test_update_returns_the_core_numbers(client, baseline_json):
     body = r.json()
     assert body["stale"] is False and body["seq"] == 1
     direct = ev.evaluate_sizing(baseline_scenario()).to_json_dict()
-    assert body["sizing"]["frame"] == pytest.approx(direct["frame"])
+    frame, expected = body["sizing"]["frame"], direct["frame"]
+    assert frame.keys() == expected.keys()
+    for key, value in expected.items():  # pytest.approx takes no nested lists (window_moles, the temperatures)
+        assert frame[key] == (pytest.approx(value) if isinstance(value, (float, list)) else value), key
     assert body["sizing"]["sail_area_m2"] == 64.0
     # the baseline frame: 1 mol in its window 0.02752-2.930 mol (tests/core/mission/test_evaluate.py writes it out)
     assert body["sizing"]["frame"]["window_moles"] == pytest.approx([0.02752, 2.930], rel=1e-3)

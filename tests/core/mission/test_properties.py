@@ -87,10 +87,9 @@ def examples(ci_count: int) -> int:
     return max(1, int(round(ci_count * SCALE)))
 
 
-def property_settings(ci_count: int, *, derandomize: bool = False, **kwargs) -> settings:
-    """Hypothesis settings of these tests: scaled count, no deadline, no database, fresh seeds
-    (``derandomize``: the same draws every run, for the fast loop's few examples)."""
-    return settings(max_examples=examples(ci_count), deadline=None, database=None, derandomize=derandomize,
+def property_settings(ci_count: int, **kwargs) -> settings:
+    """Hypothesis settings of these tests: scaled count, no deadline, no database, fresh seeds."""
+    return settings(max_examples=examples(ci_count), deadline=None, database=None, derandomize=False,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large], **kwargs)
 
 
@@ -114,12 +113,12 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
 
     With ``fast``, the test is marked ``slow`` and a variant of ``fast`` examples (scaled the
     same way) for the fast loop is its attribute ``.fast``: bind it to a module-level name. The
-    fast variant draws the same examples every run: with 20 draws the share of a fresh sample
-    would fall under ``share`` now and then (a binomial tail of a few per cent), and the fast
-    loop must not flake; the full count draws fresh seeds.
+    fast variant's bar is ``share`` less three binomial standard deviations of its few draws (at
+    least one draw must reach the property): 20 fresh draws fall under a bar of 40 % now and
+    then (6 of 20 were seen), and the fast loop must not flake; the full count keeps ``share``.
     """
     def decorate(check):
-        def variant(count: int, derandomize: bool = False):
+        def variant(count: int, fast_bar: bool = False):
             def counted(*args, **kwargs):
                 _Tally.this_draw = False
                 check(*args, **kwargs)
@@ -128,7 +127,7 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
                 _Tally.drawn += 1
                 _Tally.reached += _Tally.this_draw
 
-            test = property_settings(count, derandomize=derandomize)(given(**strategies)(functools.wraps(check)(counted)))
+            test = property_settings(count)(given(**strategies)(functools.wraps(check)(counted)))
 
             @functools.wraps(test)  # keeps hypothesis' attributes: its pytest plugin and statistics see a @given test
             def run(*args, **kwargs):
@@ -136,15 +135,18 @@ def property_test(ci_count: int, *, share: float, fast: int | None = None, **str
                 test(*args, **kwargs)
                 drawn, hit = _Tally.drawn, _Tally.reached
                 print(f"{check.__name__}: {hit} of {drawn} draws reached the property")
-                assert hit >= share * drawn, (f"only {hit} of {drawn} draws reached the property of {check.__name__}; "
-                                              f"at least {share:.0%} must (module docstring)")
+                bar = share * drawn
+                if fast_bar:
+                    bar = max(1.0, bar - 3.0 * math.sqrt(drawn * share * (1.0 - share)))
+                assert hit >= bar, (f"only {hit} of {drawn} draws reached the property of {check.__name__}; "
+                                    f"at least {bar:.1f} ({share:.0%}{' less 3 sigma' if fast_bar else ''}) must (module docstring)")
 
             return run
 
         full = variant(ci_count)
         if fast is not None:
             full = pytest.mark.slow(full)
-            full.fast = variant(fast, derandomize=True)
+            full.fast = variant(fast, fast_bar=True)
             full.fast.__name__ = check.__name__ + "_fast"
         return full
 
