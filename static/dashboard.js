@@ -299,7 +299,7 @@
         button.dataset.testid = `unpin-${name}`;
         button.title = `set ${name} to null: derived from the design`;
         button.addEventListener("click", () => { setPath(state.scenario, p.path, null); stateChanged({ refine: true }); });
-        li.append(Object.assign(document.createElement("span"), { textContent: `📌 pinned: ${p.text(getPath(state.scenario, p.path))} ` }), button);
+        li.append(Object.assign(document.createElement("span"), { textContent: `pinned: ${p.text(getPath(state.scenario, p.path))} ` }), button);
         return li;
       });
       box.replaceChildren(...items);
