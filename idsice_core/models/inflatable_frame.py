@@ -351,7 +351,8 @@ def frame_limits(config: Configuration, material: FrameMaterial, gas_moles: floa
     """Burst, wrinkling and the paper's limits of the frame at the cold and the hot case; the gas window.
 
     gas_moles: n, mol (>= 0). pressure_Pa: the sails' normal pressure pn, Pa.
-    leak_rate_mol_s: gas lost per second, mol/s (>= 0; 0 = sealed).
+    leak_rate_mol_s: gas lost per second, mol/s (>= 0; 0 = sealed, and so is a rate so small
+    that the leak time overflows a float: ``leak_time_s`` is None for both).
 
     The load case is the paper's (q = pn l / 2 on the span L = a + n w, simply supported):
     M = q L^2 / 8. With p = n R T / V:
@@ -387,7 +388,9 @@ def frame_limits(config: Configuration, material: FrameMaterial, gas_moles: floa
     low: LowLimit = max(lows, key=lambda k: lows[k])  # ties: wrinkling, the dict's first
     least, most = max(lows[low], 0.0), moles_at_pressure(p_burst, hot, volume)
     verdict, reason = _verdict(n_gas, least, most, low, high, material, p_cold, p_hot, p_wrinkle, hoop, axial, moment, paper_cold)
-    leak_time = None if leak == 0.0 else max(n_gas - least, 0.0) / leak
+    # a leak so slow that its time overflows a float (below ~1e-300 mol/s) is a sealed tube
+    leak_time = max(n_gas - least, 0.0) / leak if leak > 0.0 else math.inf
+    leak_time = None if not math.isfinite(leak_time) else leak_time
     return FrameLimits(
         volume_m3=volume, cold_K=cold, hot_K=hot, pressure_cold_Pa=p_cold, pressure_hot_Pa=p_hot,
         bending_moment_Nm=moment, bending_stress_Pa=bending, hoop_stress_Pa=hoop, axial_stress_Pa=axial,

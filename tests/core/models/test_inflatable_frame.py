@@ -248,6 +248,9 @@ def test_leak_time_is_the_gas_above_the_window_over_the_rate():
     assert leaking.leak_time_s == pytest.approx((1.0 - sealed.window_moles[0]) / rate, rel=1e-14)
     assert leaking.leak_time_s / 86400.0 == pytest.approx(97.25, rel=1e-3)
     assert frame_limits(CONFIG, DEFAULT, 0.01, PRESSURE, rate).leak_time_s == 0.0
+    # a subnormal rate (2.2e-311 mol/day, drawn by the property tests) is a sealed tube, not an
+    # infinite time: 0.97 mol / 2.6e-316 mol/s overflows a float
+    assert frame_limits(CONFIG, DEFAULT, 1.0, PRESSURE, 2.225073858507e-311 / 86400.0).leak_time_s is None
 
 
 def test_window_against_sail_scale_is_each_scale_s_window():
