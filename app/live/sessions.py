@@ -110,10 +110,8 @@ class ResultCache:
         item = (part, key)
         while True:
             with self._lock:
-                known = self._results.setdefault(part, OrderedDict())
-                if key in known:
-                    known.move_to_end(key)
-                    return known[key], True
+                if (hit := self._recall(part, key)) is not None:
+                    return hit
                 running = self._running.get(item)
                 if running is None:
                     running = self._running[item] = threading.Event()
@@ -121,16 +119,20 @@ class ResultCache:
             running.wait()  # another request computes it; if it failed, try ourselves
         try:
             result = compute()
-            with self._lock:
-                known[key] = result
-                while len(known) > self._max:
-                    known.popitem(last=False)
+            self._remember(part, key, result)
             return result, False
         finally:
             with self._lock:
                 self._running.pop(item, None)
             running.set()
 
+    def _recall(self, part: str, key: str) -> tuple[object, bool] | None:
+        """(result, True) if ``part`` knows ``key`` (now its most recent), else None; the lock is held."""
+        known = self._results.setdefault(part, OrderedDict())
+        if key not in known:
+            return None
+        known.move_to_end(key)
+        return known[key], True
 
     def _remember(self, part: str, key: str, result) -> None:
         with self._lock:
@@ -150,10 +152,8 @@ class ResultCache:
 
         item = (part, key)
         with self._lock:
-            known = self._results.setdefault(part, OrderedDict())
-            if key in known:
-                known.move_to_end(key)
-                return known[key], True
+            if (hit := self._recall(part, key)) is not None:
+                return hit
             entry = self._inflight.get(item)
             if entry is None:
                 future = submit()
