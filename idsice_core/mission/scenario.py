@@ -357,8 +357,11 @@ class EnvironmentSpec(_Section):
     def _utc(cls, value: datetime) -> datetime:
         if value.tzinfo is None or value.utcoffset() is None:
             raise ValueError("epoch must state its time zone: UTC, e.g. 2019-01-01T00:00:00Z")
-        value = value.astimezone(timezone.utc)
-        if not _EPOCH_MIN <= value <= _EPOCH_MAX:
+        try:
+            value = value.astimezone(timezone.utc)
+        except OverflowError:  # year 1 east of UTC, or year 9999 west of it: outside datetime's range in UTC
+            value = None
+        if value is None or not _EPOCH_MIN <= value <= _EPOCH_MAX:
             raise ValueError("epoch must be between 1950-01-01 and 2100-12-31 UTC")
         return value
 

@@ -272,6 +272,10 @@ def test_cross_field_checks_name_the_field():
 def test_epoch_must_be_utc_and_in_range():
     assert paths_of({"environment": {"epoch": "2019-01-01T00:00:00"}}) == ["environment.epoch"]  # no zone
     assert paths_of({"environment": {"epoch": "1900-01-01T00:00:00Z"}}) == ["environment.epoch"]
+    # the first and last days of datetime's range, with a zone that moves them out of it in UTC (found by the fuzzer)
+    for edge in ("0001-01-01T00:00:00+03:00", "9999-12-31T23:59:59-05:00"):
+        (error,) = errors_of({"environment": {"epoch": edge}})
+        assert error["path"] == "environment.epoch" and "between 1950-01-01 and 2100-12-31" in error["msg"]
     shifted = load_scenario({"environment": {"epoch": "2019-01-01T03:00:00+03:00"}})
     assert shifted.environment.epoch == datetime(2019, 1, 1, tzinfo=timezone.utc)
     assert shifted.content_id() == baseline_scenario().model_copy(update={"name": "", "description": ""}).content_id()
