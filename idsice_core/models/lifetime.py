@@ -34,11 +34,23 @@ Method
 
 Accuracy: within 5 % of Cowell from hours to a year (tests; measured within 0.6 % on the
 four test cases from 1.5 days to 300 days), while the atmosphere's own uncertainty is
-tens of percent. With CelesTrak's daily indices the integrand jumps from day to day, so a
-change in the last bits of a step moves the later stages to other days: lifetimes of
-decades then move by up to ~1 % between two step sequences (the numerical floor of the
-model, far below its physical spread). Speed: 0.2-0.5 s for 10-50 years alone
-(bench/bench_orbit.py); a batch of a thousand cases, ~10 ms a case (bench/bench_compliance.py).
+tens of percent. Two things keep the lifetime a continuous function of the inputs (a 1e-5
+change of the area moves it by about 1e-5, not by the percent that a changed step sequence
+would):
+
+- no step spans more than ``max_step_days`` (90 days), half the period of the atmosphere's
+  semiannual variation. Longer steps sampled the season at their stages: a 34-year lifetime
+  (constant indices) then moved by up to 2.2 % between areas 1e-5 apart, 0.02 % at 90 days;
+- with observed (CelesTrak) indices, every stage of a step takes the exact means of the daily
+  indices over the step's span (:meth:`CaseIndices.span_means`), not the values of the day it
+  falls on: a step of weeks sampled the day-to-day F10.7 and Ap at six instants, and a
+  41-year lifetime moved by up to 4.9 % between areas 1e-5 apart (0.01 % with the means).
+  The means are not free: NRLMSIS is concave in Ap, so the drag at the mean indices of a
+  15-day step is 1-2 % above the mean of the daily drags (450 km, measured); over the
+  InflateSail flight (72 d, 2017) the lifetimes are 0.8-1.5 % shorter than Cowell's (the
+  single days gave 1.1-4.7 % longer).
+
+Speed: 0.2-0.5 s for 10-50 years alone (bench/bench_orbit.py); a batch of a thousand cases, ~10 ms a case (bench/bench_compliance.py).
 
 Compliance
 ----------
@@ -106,12 +118,15 @@ class LifetimeSettings:
     reaches this fraction of the density scale height at perigee.
     handover_margin_m: ... or when the mean perigee is this close to the end altitude.
     max_step_scale_heights: a step decays a by at most this many scale heights.
+    max_step_days: and spans at most this many days, so that the steps resolve the
+    atmosphere's semiannual variation (~180 days) instead of sampling it.
     """
 
     sma_tolerance_m: float = 20.0
     eccentricity_tolerance: float = 1e-5
     angle_tolerance_rad: float = 1e-4
     max_step_scale_heights: float = 0.5
+    max_step_days: float = 90.0
     min_samples: int = 16
     max_samples: int = 128
     handover_decay_fraction: float = 0.1
@@ -130,6 +145,7 @@ class LifetimeSettings:
         check_range("handover_decay_fraction", self.handover_decay_fraction, 0.0, 10.0, low_inclusive=False, error=OrbitError)
         check_range("handover_margin_m", self.handover_margin_m, 0.0, 500e3, unit="m", error=OrbitError)
         check_range("max_step_scale_heights", self.max_step_scale_heights, 0.0, 100.0, low_inclusive=False, error=OrbitError)
+        check_range("max_step_days", self.max_step_days, 0.0, 366.0, low_inclusive=False, unit="days", error=OrbitError)
 
 
 DEFAULT_LIFETIME_SETTINGS = LifetimeSettings()
@@ -373,7 +389,8 @@ class _AveragedBatch:
         self.density = TrackDensity.for_cases(cases)
         self.evaluations = 0  # rate evaluations of one case, summed over the cases
 
-    def rates(self, t: np.ndarray, y: np.ndarray, idx: np.ndarray, *, diagnostics: bool = True):
+    def rates(self, t: np.ndarray, y: np.ndarray, idx: np.ndarray, *, diagnostics: bool = True,
+              span: tuple[np.ndarray, np.ndarray] | None = None):
         """Mean-element rates (m, 6) of cases ``idx`` (m,) at times ``t`` (m,) and mean states
         ``y`` (m, 6); their handover diagnostics (3, m): the density scale height at the sample
         next to perigee, the decay of a per revolution and the mean perigee altitude, m; and
@@ -381,7 +398,9 @@ class _AveragedBatch:
 
         The rows of states below the surface are NaN, so that the step is rejected. Without
         ``diagnostics`` (the inner stages of a step, whose diagnostics nothing reads) the
-        stencil is not evaluated and the diagnostics are NaN; the rates are the same.
+        stencil is not evaluated and the diagnostics are NaN; the rates are the same. ``span``
+        (start, end) (m,), s: the step the stage belongs to; observed space weather then enters
+        as its means over the step (module docstring, step 2), not as the day of the stage.
         """
         s = self.settings
         m = len(idx)
@@ -426,7 +445,9 @@ class _AveragedBatch:
         d = self.density.stencil
         offset = np.concatenate([np.zeros(rows.size), *([np.full(w.size, -d), np.full(w.size, d)] if diagnostics else [])])
         lat, alt = geodetic_from_cylindrical(np.hypot(pr[:, 0], pr[:, 1]), pr[:, 2])
-        log_rho = self.density.log_density(pc, lat, np.arctan2(pr[:, 1], pr[:, 0]), pt, (alt + offset)[:, None])[:, 0]
+        if span is not None:
+            span = tuple(np.concatenate([x[w][rows], *[x[w]] * copies]) for x in span)
+        log_rho = self.density.log_density(pc, lat, np.arctan2(pr[:, 1], pr[:, 0]), pt, (alt + offset)[:, None], span)[:, 0]
         rho = np.zeros(inside.shape)
         rho[rows, cols] = np.exp(log_rho[:rows.size])
         finite = np.isfinite(rho).all(axis=1)
@@ -501,12 +522,13 @@ class _AveragedBatch:
             stage = np.empty((act.size, RK45.n_stages + 1, 6))
             stage[:, 0] = f[act]
             failed_air = np.zeros(act.size, bool)
+            span = (ta, t_new)
             for i in range(1, RK45.n_stages):
                 stage[:, i], _, worse = self.rates(ta + c_coef[i] * h, ya + _combine(stage, a_coef[i, :i]) * h[:, None], act,
-                                                   diagnostics=False)
+                                                   diagnostics=False, span=span)
                 failed_air |= worse
             y_new = ya + h[:, None] * _combine(stage, b_coef)
-            f_new, diag_new, worse = self.rates(ta + h, y_new, act)
+            f_new, diag_new, worse = self.rates(ta + h, y_new, act, span=span)
             failed_air |= worse
             stage[:, -1] = f_new
             scale = atol + np.maximum(np.abs(ya), np.abs(y_new)) * AVERAGED_RTOL
@@ -542,7 +564,7 @@ class _AveragedBatch:
                     phase.result = _finish(phase.ts, phase.ys, None, horizon, "orbit-averaged", None, None)
                 else:  # let a step decay a by at most a fraction of the scale height
                     a_dot = decay / (2.0 * math.pi * math.sqrt(y[k, 0] ** 3 / MU_EARTH))
-                    max_step[k] = s.max_step_scale_heights * scale_height / max(a_dot, 1e-300)
+                    max_step[k] = min(s.max_step_scale_heights * scale_height / max(a_dot, 1e-300), s.max_step_days * SECONDS_PER_DAY)
         return phases
 
 

@@ -286,6 +286,34 @@ class CaseIndices:
             return None
         return self.table.ap_history(self._times_ns(cases, t_s))
 
+    def span_means(self, cases, t_s, start_s, end_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`__call__`, but the observed cases take the means of their indices over the
+        spans [``start_s``, ``end_s``] (s after their epochs, shaped as ``t_s``) instead of the
+        values at ``t_s`` (:meth:`CelesTrakTable.mean_indices`; the F10.7 scale applies to the
+        means). The profiles (constant, solar cycle) are smooth and keep their values at ``t_s``."""
+        f107, f107a, ap = (np.array(x, float) for x in self(cases, t_s))
+        if self.table is None:
+            return f107, f107a, ap
+        cases = np.asarray(cases)
+        t = np.asarray(t_s, float)
+        per_point = cases.reshape(cases.shape + (1,) * (t.ndim - cases.ndim))
+        mask = np.broadcast_to(self.observed[per_point], f107.shape)
+        # the points of a case's orbit share its span: one mean per distinct (case, span)
+        keys = np.stack([np.broadcast_to(per_point, f107.shape)[mask],
+                         np.broadcast_to(self._times_ns(cases, start_s), f107.shape)[mask],
+                         np.broadcast_to(self._times_ns(cases, end_s), f107.shape)[mask]])
+        unique, inverse = np.unique(keys, axis=1, return_inverse=True)
+        scale = None if self.f107_scales is None else self.f107_scales[unique[0]]
+        means = self.table.mean_indices(unique[1], unique[2], scale, MAX_INDEX)
+        f107[mask], f107a[mask], ap[mask] = (m[inverse.ravel()] for m in means)
+        return f107, f107a, ap
+
+    def span_ap_history(self, cases, start_s, end_s) -> np.ndarray | None:
+        """The storm-time ap history averaged over the spans (:meth:`CelesTrakTable.mean_ap_history`), or None when it is off."""
+        if not self.storm_time or self.table is None:
+            return None
+        return self.table.mean_ap_history(self._times_ns(cases, start_s), self._times_ns(cases, end_s))
+
     def at(self, case: int, t_s: float) -> tuple[float, float, float]:
         """(F10.7, F10.7a, Ap) of one case at one time, for messages."""
         f107, f107a, ap = self(np.array([case]), np.array([[float(t_s)]]))

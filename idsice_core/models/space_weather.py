@@ -62,6 +62,8 @@ BURST_F107 = 400.0
 CYCLE_SAMPLES = 4000
 
 _DAY_NS = 86400 * 10**9
+#: 3-hour ap slots before the first day in the running integrals (the history reaches 57 h back).
+_SLOT_PAD = 24
 # Fixed-width columns of a line (FORMAT above): start, end.
 _DATE = ((0, 4), (5, 7), (8, 10))
 _AP3 = tuple((46 + 4 * k, 50 + 4 * k) for k in range(8))
@@ -231,6 +233,88 @@ class CelesTrakTable:
 
 
 # --- reading the file ----------------------------------------------------------------------------
+    # --- means over spans: the orbit-averaged lifetime's steps -----------------------------
+    # A step of the averaged phase spans days to months; its stages sample the day-to-day
+    # indices at a few instants, so the result would depend on which days they hit (aliasing).
+    # The step instead takes the exact means of the step functions over its span.
+    def _cumulative(self, nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The daily step functions (F10.7 of the day before, F10.7a, Ap) of :meth:`indices`
+        for days 0..N - 1, N > ``nodes`` (3, N), sfu; their running integrals at the day
+        boundaries 0..N (3, N + 1), sfu day; and those of the 3-hourly ap slots of
+        :meth:`ap_history` from slot -:data:`_SLOT_PAD` on, in slot units."""
+        cached = self.__dict__.get("_cumulative_cache")
+        if cached is None or cached[0].shape[1] <= nodes:
+            n = max(nodes + 1, 2 * (cached[0].shape[1] if cached else self.days + 1))
+            day = np.arange(n)
+            daily = np.stack([self._daily(self.f107, day - 1), self._daily(self.f107a, day),
+                              np.take(self._ap_filled, day, mode="clip")])
+            flat = self.ap3.reshape(-1)
+            slots = np.full(_SLOT_PAD + 8 * n, self.mean_ap)
+            slots[_SLOT_PAD:_SLOT_PAD + flat.size] = np.where(np.isnan(flat), self.mean_ap, flat)
+            cached = (daily, *(np.concatenate([np.zeros(x.shape[:-1] + (1,)), np.cumsum(x, axis=-1)], axis=-1)
+                               for x in (daily, slots)))
+            object.__setattr__(self, "_cumulative_cache", cached)
+        return cached
+
+    def _spans(self, start_ns, end_ns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Start and end (days since ``first_day``, float) of spans, and which are too short
+        (under a second) to divide by: those take the values at their start."""
+        x0 = (np.asarray(start_ns, np.int64) - self._first_ns) / _DAY_NS
+        x1 = (np.asarray(end_ns, np.int64) - self._first_ns) / _DAY_NS
+        return x0, x1, (x1 - x0) < 1.0 / 86400.0
+
+    def mean_indices(self, start_ns, end_ns, scale=None, cap: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Means of :meth:`indices` (F10.7 of the day before, F10.7a, Ap) over the UTC spans
+        [``start_ns``, ``end_ns``] (int64 ns, shaped alike): the exact integrals of the daily
+        step functions over each span, divided by its length; spans under a second take the
+        values at their start. With ``scale`` (per span) the F10.7 and F10.7a are
+        min(scale x value, ``cap``) day by day, before the mean (the cap is not linear)."""
+        x0, x1, short = self._spans(start_ns, end_ns)
+        daily, cumulative, _ = self._cumulative(int(np.ceil(np.max(x1, initial=0.0))) + 1)
+        width = np.where(short, 1.0, x1 - x0)
+        k = np.ones_like(x0) if scale is None else np.broadcast_to(np.asarray(scale, float), x0.shape)
+        capped = k * np.max(daily[:2]) > cap  # spans whose days may reach the cap: summed day by day
+        nodes = np.arange(cumulative.shape[1], dtype=float)
+        means = [(np.interp(x1, nodes, c) - np.interp(x0, nodes, c)) / width for c in cumulative]
+        means[0], means[1] = np.minimum(k * means[0], cap), np.minimum(k * means[1], cap)
+        if capped.any():
+            a, b, kk = x0[capped], x1[capped], k[capped][:, None]
+            first = np.floor(a).astype(np.int64)
+            day = first[:, None] + np.arange(int(np.max(np.floor(b).astype(np.int64) - first)) + 1)[None, :]
+            overlap = np.clip(np.minimum(day + 1.0, b[:, None]) - np.maximum(day, a[:, None]), 0.0, None)
+            for j in (0, 1):
+                values = np.minimum(kk * daily[j][day], cap)
+                total = np.zeros(a.size)
+                for d in range(day.shape[1]):  # in day order: a span gets the same sum in any batch (zeros add nothing)
+                    total += overlap[:, d] * values[:, d]
+                means[j][capped] = total / width[capped]
+        if short.any():
+            point = self.indices(start_ns)
+            point = (np.minimum(k * point[0], cap), np.minimum(k * point[1], cap), point[2])
+            means = [np.where(short, p, m) for p, m in zip(point, means)]
+        return means[0], means[1], means[2]
+
+    def mean_ap_history(self, start_ns, end_ns) -> np.ndarray:
+        """Means of :meth:`ap_history` (..., 7) over the UTC spans [``start_ns``, ``end_ns``]:
+        each element is a shifted daily or 3-hourly step function, integrated exactly."""
+        x0, x1, short = self._spans(start_ns, end_ns)
+        _, daily, slots = self._cumulative(int(np.ceil(np.max(x1, initial=0.0))) + 1)
+        day_nodes = np.arange(daily.shape[1], dtype=float)
+        slot_nodes = np.arange(slots.size, dtype=float) - _SLOT_PAD
+        width = np.where(short, 1.0, x1 - x0)
+
+        def slot_mean(shift):  # the mean of the ap of the slot ``shift`` slots before
+            return (np.interp(8.0 * x1 - shift, slot_nodes, slots) - np.interp(8.0 * x0 - shift, slot_nodes, slots)) / (8.0 * width)
+
+        history = np.stack([(np.interp(x1, day_nodes, daily[2]) - np.interp(x0, day_nodes, daily[2])) / width,
+                            *[slot_mean(j) for j in range(4)],
+                            np.mean([slot_mean(4 + j) for j in range(8)], axis=0),
+                            np.mean([slot_mean(12 + j) for j in range(8)], axis=0)], axis=-1)
+        if short.any():
+            history = np.where(short[..., None], self.ap_history(np.asarray(start_ns, np.int64).astype("datetime64[ns]")), history)
+        return history
+
+
 def _field(line: str, span: tuple[int, int]) -> float:
     text = line[span[0]:span[1]].strip()
     return float(text) if text else float("nan")

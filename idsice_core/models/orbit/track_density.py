@@ -70,10 +70,12 @@ class TrackDensity:
         return r.copy(), up, alt, self.log_density(cases, lat, right_ascension, t, heights)
 
     def log_density(self, cases: np.ndarray, lat: np.ndarray, right_ascension: np.ndarray, t: np.ndarray,
-                    heights: np.ndarray) -> np.ndarray:
+                    heights: np.ndarray, span: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """log(rho) at geodetic ``heights`` (..., q), m, above the points of geodetic latitude
         ``lat`` and ECI right ascension ``right_ascension`` (...), rad, at times ``t`` (...), s,
         of ``cases`` ((k,) against points (k, p), or one case per point, shaped as ``t``).
+        With ``span`` (start, end, s, shaped as ``t``), observed space weather enters as its
+        means over each point's span (:meth:`CaseIndices.span_means`), not its values at ``t``.
 
         NRLMSIS is pointwise: a point gets the same density whatever else is in the call.
         """
@@ -85,8 +87,12 @@ class TrackDensity:
             theta = self.theta0[per_point] + OMEGA_EARTH * t
             lon = np.mod(right_ascension - theta + np.pi, 2.0 * np.pi) - np.pi
             when = (self.epochs_ns[per_point] + np.round(t * 1e9).astype(np.int64)).astype("datetime64[ns]")
-            f107, f107a, ap = self.indices(cases, t)
-            history = self.indices.ap_history(cases, t)
+            if span is None:
+                f107, f107a, ap = self.indices(cases, t)
+                history = self.indices.ap_history(cases, t)
+            else:
+                f107, f107a, ap = self.indices.span_means(cases, t, *span)
+                history = self.indices.span_ap_history(cases, *span)
             state = _atmosphere.nrlmsis(clipped, lat[..., None], lon[..., None], when[..., None], None,
                                         f107=f107[..., None], f107a=f107a[..., None], ap=ap[..., None],
                                         ap_history=None if history is None else history[..., None, :], on_nonfinite="nan")

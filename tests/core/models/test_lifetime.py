@@ -188,3 +188,50 @@ def test_the_lifetime_against_the_launch_date_equals_each_dates_own_run():
     # the cycle's phase moves with the launch date: minimum (0), rising, maximum (2 years on), falling
     days = [r.days for r in batch]
     assert days[0] > days[1] > days[2] < days[3]
+
+
+# --- continuity: the steps resolve the season, and observed indices enter as step means -------
+def _nearby_areas(case, count=5, step=1e-5):
+    return [replace(case, area_m2=case.area_m2 * (1.0 + k * step)) for k in range(count)]
+
+
+@pytest.mark.parametrize("weather", ["constant", "celestrak"])
+def test_a_decades_lifetime_is_continuous_in_the_area(weather):
+    """Areas 1e-5 apart: the lifetime falls by ~1e-5 each time. Before the 90-day step limit and
+    the step means, neighbours 1e-5 apart differed by up to 2.2 % (constant indices) and 4.9 %
+    (CelesTrak), either way (lifetime module docstring)."""
+    from idsice_core.models.solar import ObservedSpaceWeather
+    from idsice_core.models.space_weather import load_space_weather
+
+    extra = {} if weather == "constant" else {"space_weather": ObservedSpaceWeather(load_space_weather()),
+                                              "epoch": np.datetime64("1989-02-07T05:55:44", "ns")}
+    case = _case(330, 685, 9.0, 8.1e-4, mass_kg=2.9, max_duration_s=100 * YEAR, **extra)
+    days = np.array([r.days for r in lifetime.estimate_lifetimes(_nearby_areas(case))])
+    assert 20 * 365.25 < days[0] < 60 * 365.25, days  # decades: steps of months
+    rises = np.diff(days) / days[:-1]
+    assert np.all(rises < 1e-4) and np.all(rises > -1e-3), (days, rises)
+
+
+@pytest.mark.slow
+def test_a_flown_sail_against_cowell_over_the_whole_flight():
+    """InflateSail (2017-06-23, 505 km, 3.2 kg) under the observed indices, at its tumbling and
+    fitted Cd A / m: the averaged phase with step means within 2 % of Cowell (measured: 1.5 % and
+    0.8 % short; the stages' single days gave 4.7 % and 1.1 % long)."""
+    from idsice_core.mission import flights
+    from idsice_core.models.solar import ObservedSpaceWeather
+    from idsice_core.models.space_weather import load_space_weather
+
+    weather = ObservedSpaceWeather(load_space_weather())
+    for cda_per_mass in (3.45, 1.95):
+        case = flights._case(flights.INFLATESAIL, cda_per_mass * flights.INFLATESAIL.mass_kg, weather)
+        averaged = estimate_lifetime(case, max_duration_s=flights.HORIZON_S)
+        cowell = orbit.propagate_deorbit(case)
+        assert averaged.method == "orbit-averaged + Cowell" and cowell.status == "reentered"
+        assert averaged.days * DAY == pytest.approx(cowell.reentry_s, rel=0.02), cda_per_mass
+
+
+def test_the_step_limit_is_checked():
+    for bad in (0.0, 400.0, float("nan")):
+        with pytest.raises(OrbitError) as err:
+            lifetime.LifetimeSettings(max_step_days=bad)
+        assert err.value.parameter == "max_step_days" and "days" in str(err.value)

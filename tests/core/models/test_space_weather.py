@@ -251,3 +251,55 @@ def test_the_bundled_data_never_reach_for_the_network(monkeypatch):
         run = orbit.propagate_deorbit(orbit.paper_table3_case(epoch=epoch, space_weather=observed))
         assert run.reentered
     assert calls == []
+
+
+# --- means over spans (the orbit-averaged lifetime's steps) -----------------------------------
+def _dense_means(start_ns: int, end_ns: int, scale: float = 1.0, cap: float = np.inf, points: int = 400_001):
+    """The means of the day-by-day look-ups by the midpoint rule on a fine grid (the reference)."""
+    edges = np.linspace(start_ns, end_ns, points)
+    f107, f107a, ap = TABLE.indices(((edges[:-1] + edges[1:]) / 2).astype(np.int64))
+    history = TABLE.ap_history(((edges[:-1] + edges[1:]) / 2).astype(np.int64).astype("datetime64[ns]"))
+    return np.minimum(scale * f107, cap).mean(), np.minimum(scale * f107a, cap).mean(), ap.mean(), history.mean(axis=0)
+
+
+@pytest.mark.parametrize("start, days, scale", [
+    ("2017-09-01T07:30", 12.4, 1.0),    # the storm of 2017 September 6-8, with its ap history
+    ("1989-02-07T05:55", 89.7, 1.0),    # solar maximum, a 90-day step
+    ("1989-02-07T05:55", 47.3, 1.6),    # scaled past the cap of 400 sfu on some days: capped day by day
+    ("2040-06-30T12:00", 80.0, 1.0),    # across the end of the monthly predictions into the fallback
+])
+def test_span_means_are_the_integrals_of_the_daily_steps(start, days, scale):
+    t0 = int(np.datetime64(start, "ns").astype(np.int64))
+    t1 = t0 + int(days * 86400e9)
+    f107, f107a, ap = TABLE.mean_indices(np.array([t0]), np.array([t1]), np.array([scale]), 400.0)
+    history = TABLE.mean_ap_history(np.array([t0]), np.array([t1]))[0]
+    ref = _dense_means(t0, t1, scale, 400.0)
+    # the grid's midpoint rule resolves a day boundary to 1/4000 of a day in 10 days: ~1e-5
+    assert f107[0] == pytest.approx(ref[0], rel=2e-5) and f107a[0] == pytest.approx(ref[1], rel=2e-5)
+    assert ap[0] == pytest.approx(ref[2], rel=1e-4)
+    assert history == pytest.approx(ref[3], rel=2e-4)
+    if scale > 1.0:  # the cap is applied before the mean: the mean of the capped days is not min(scale x mean, cap)
+        uncapped = TABLE.mean_indices(np.array([t0]), np.array([t1]))[0][0]
+        assert f107[0] < min(scale * uncapped, 400.0) - 1.0
+
+
+def test_a_span_under_a_second_takes_the_values_at_its_start():
+    t0 = _ns("2017-09-07T10:00")
+    point = TABLE.indices(t0)
+    means = TABLE.mean_indices(t0, t0 + 10**8)  # 0.1 s
+    assert [m[0] for m in means] == [p[0] for p in point]
+    assert TABLE.mean_ap_history(t0, t0)[0].tolist() == TABLE.ap_history(t0)[0].tolist()
+
+
+def test_span_means_of_many_cases_in_one_pass_equal_each_alone():
+    weather = ObservedSpaceWeather(TABLE, f107_scale=1.7)
+    epochs = np.array([np.datetime64(d, "ns").astype(np.int64) for d in ("2003-10-20", "2017-09-01", "1991-06-01")])
+    indices = CaseIndices([weather] * 3, epochs)
+    cases = np.array([0, 1, 2, 1])
+    start, end = np.array([0.0, 3600.0, 86400.0, 3600.0]), np.array([20 * 86400.0, 40 * 86400.0, 86400.5, 40 * 86400.0])
+    together = indices.span_means(cases, start, start, end)
+    for k in range(4):
+        alone = indices.span_means(cases[k:k + 1], start[k:k + 1], start[k:k + 1], end[k:k + 1])
+        assert [x[k] for x in together] == [x[0] for x in alone]
+    f107, _, _ = TABLE.mean_indices(epochs[:1] + 0, epochs[:1] + int(20 * 86400e9), np.array([1.7]), 400.0)
+    assert together[0][0] == f107[0]
