@@ -22,7 +22,7 @@ part                      what                                                  
 ========================  =========================================================  ==========
 
 This module converts the scenario's boundary units (km, deg, days) to SI through the
-scenario's own declarations (:meth:`~idsice_core.mission.scenario._Section.to_core`), calls
+scenario's own declarations (:meth:`~idsice_core.mission.scenario_fields._Section.to_core`), calls
 the models and builds the results; it computes no physics of its own. The conversions are in
 :mod:`~idsice_core.mission.evaluate_inputs`, the builders in
 :mod:`~idsice_core.mission.evaluate_builders`; this module re-exports both, and holds the
@@ -63,6 +63,7 @@ from ..models.orbit import (
     propagate_deorbit,
     reentry_spread,
 )
+
 # The conversions and the builders live in their own modules; every name is importable from
 # here too (the batch engine, the compliance Monte Carlo, the app and the tests do).
 from .evaluate_builders import (  # noqa: F401

@@ -24,639 +24,71 @@ Lengths, masses, temperatures, moduli and the motor speed have physical lower bo
 1 g, 1 K, ...) instead of "> 0": down at the smallest floats the models over- or underflow
 (a subnormal wall temperature gives Tw/T = 0), which tests/core/test_properties.py found.
 
+The model is written in three modules: the field machinery (JSON-typed numbers, the unit
+suffixes, :class:`_Section` and its ``to_core``) in :mod:`idsice_core.mission.scenario_fields`;
+the sections, with their bounds, their defaults and :data:`LIMITS`, in
+:mod:`idsice_core.mission.scenario_sections`; here the :class:`Scenario` with its
+cross-section rules, its loading (files, TLEs), its JSON Schema and the description of
+validation errors. This module re-exports the names of the other two.
+
 Like all of ``idsice_core`` it imports no web library. :mod:`idsice_core.mission.evaluate` turns a
 scenario into SI inputs of the core models and into results.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import math
-import re
-from datetime import datetime, timezone
-from typing import Annotated, Any, Literal, Sequence
+from typing import Literal, Sequence
 
-from pydantic import (
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
-    Field,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic import Field, ValidationError, model_validator
 
 from ..errors import IdsiceError
-from ..models.aero import SurfaceModel
-from ..models.atmosphere import SpaceWeather
-from ..models.attitude import (
-    TABLE1_ALTITUDE_M,
-    TABLE1_INITIAL_EULER_RAD,
-    TABLE1_INITIAL_RATES_RAD_S,
-    AttitudeCase,
+from ..models.tle import split_tle_text
+
+# The field machinery and the sections live in their own modules; every name is importable
+# from here too (evaluate, study, the app and the tests do).
+from .scenario_fields import (  # noqa: F401
+    JSON_INTEGER,
+    JSON_NUMBER,
+    UNIT_NAMES,
+    UNIT_SUFFIXES,
+    UNIT_TEXT_SUFFIXES,
+    Core,
+    Integer,
+    Number,
+    OptionalInteger,
+    OptionalNumber,
+    _cross_error,
+    _Section,
+    core_name,
+    field_unit,
 )
-from ..models.environment import DEFAULT_EPOCH
-from ..models.geometry import PAPER_TABLE1_INERTIA_KGM2, Configuration
-from ..models.inflatable_frame import DEFAULT_GAS_MOLES, DEFAULT_LEAK_RATE_MOL_S, FrameMaterial
-from ..constants import SECONDS_PER_JULIAN_YEAR
-from ..models.lifetime import DEFAULT_HORIZON_S, DEFAULT_LAUNCH_DATES, DEFAULT_LAUNCH_SPAN_S
-from ..models.lqr import LqrWeights
-from ..models.motor import MIN_RATED_SPEED_RPM, Motor
-from ..models.orbit import (
-    PAPER_TABLE3_CD,
-    PAPER_TABLE3_ELEMENTS,
-    PAPER_TABLE3_MASS_KG,
-    DeorbitCase,
+from .scenario_sections import (  # noqa: F401
+    _EPOCH_MAX,
+    _EPOCH_MIN,
+    LIMITS,
+    ORBIT_ALT_KM,
+    Angle3,
+    AttitudeSpec,
+    ComplianceSpec,
+    DeorbitSpec,
+    EnvironmentSpec,
+    FailedElementSpec,
+    FrameSpec,
+    Inertia,
+    LqrSpec,
+    MotorSpec,
+    OrbitSpec,
+    Rate3,
+    SolarCycleSpec,
+    SpacecraftSpec,
+    SurfaceSpec,
+    tle_orbit,
 )
-from ..models.solar import F107_SCALE_RANGE, SolarCycle
-from ..models.tle import TleError, read_tle, split_tle_text
 
 SCHEMA_ID = "idsice-scenario/1"
-
-#: Work limits of one evaluation (documented in docs/scenarios.md). Each is enforced by a
-#: field bound or a cross-field check whose message names the limit.
-LIMITS: dict[str, float] = {
-    "attitude_duration_s_max": 20000.0,  # ~3.5 orbits at 500 km; the paper shows 3000 s
-    "attitude_control_period_s_min": 0.05,
-    "attitude_steps_max": 20000,  # duration_s / control_period_s
-    "deorbit_max_days_max": 60.0,  # Cowell with the spread: ~16 s for a 1U that stays up (CS); use the lifetime beyond
-    "series_points_max": 5000,  # samples per returned time series
-    "sail_count_max": 16,  # the torque-authority search grows fast with 2n (64 sails: ~30 s)
-    "failed_elements_max": 32,  # 2 * sail_count_max
-    "launch_dates_max": 24,  # lifetimes of lifetime.vs_epoch, ~0.05-0.5 s each
-    # the disposal Monte Carlo (compliance part, report): its samples, and samples x horizon (the
-    # worst case is every sample up for the whole horizon, ~0.1 ms per sample-year a core)
-    "compliance_samples_max": 2000,
-    "compliance_sample_years_max": 60000,
-}
-
-# The models' defaults, which the scenario's defaults are (in the scenario's units): each
-# default is written once, in its model.
-_CONFIG = Configuration()
-_SURFACE = SurfaceModel()
-_WEATHER = SpaceWeather()
-_CYCLE = SolarCycle()
-_LQR = LqrWeights()
-_MOTOR = Motor()
-_FRAME = FrameMaterial()
-_ATTITUDE = {f.name: f.default for f in dataclasses.fields(AttitudeCase)}
-_TABLE3 = PAPER_TABLE3_ELEMENTS
-_END_ALT_M = {f.name: f.default for f in dataclasses.fields(DeorbitCase)}["end_alt_m"]
-_EPOCH_DEFAULT = datetime.fromisoformat(str(DEFAULT_EPOCH.astype("datetime64[s]"))).replace(tzinfo=timezone.utc)
-_EPOCH_MIN = datetime(1950, 1, 1, tzinfo=timezone.utc)
-_EPOCH_MAX = datetime(2100, 12, 31, tzinfo=timezone.utc)
-_DATE_TIME_START = re.compile(r"\d{4}-\d{2}-\d{2}[Tt ]\d{2}:\d{2}")
-
-
-def _json_typed(error_type: str, message: str):
-    """A before-validator refusing what a JSON Schema number, integer or numeric enum excludes
-    but pydantic's lax mode would convert: ``true``/``false`` (to 1/0) and strings (``"1.5"``)."""
-
-    def refuse(value):
-        if isinstance(value, (bool, str, bytes)):
-            raise PydanticCustomError(error_type, message)
-        return value
-
-    return BeforeValidator(refuse)
-
-
-JSON_NUMBER = _json_typed("float_type", "Input should be a valid number")
-JSON_INTEGER = _json_typed("int_type", "Input should be a valid integer")
-#: A JSON number (an int or float; not a boolean, not a string): the type of every float field.
-#: Inside another type, put the bounds before the check, ``Annotated[float, Field(...), JSON_NUMBER]``
-#: (after it, pydantic writes them into the JSON Schema under their Python names).
-Number = Annotated[float, JSON_NUMBER]
-#: A JSON integer (4 or 4.0; not a boolean, not a string): the type of every int field.
-Integer = Annotated[int, JSON_INTEGER]
-#: Number or null, Integer or null (the check outside the union keeps the bounds in the JSON Schema).
-OptionalNumber = Annotated[float | None, JSON_NUMBER]
-OptionalInteger = Annotated[int | None, JSON_INTEGER]
-
-
-@dataclasses.dataclass(frozen=True)
-class Core:
-    """Where a scenario field goes in the SI models, when its name does not say it.
-
-    ``name``: the model's parameter; ``factor``: from the field's unit to the parameter's.
-    Without this marker the unit suffix of the name says it (:func:`core_name`):
-    ``_km`` -> ``_m`` (x 1000), ``_deg`` -> ``_rad``, ``_deg_s`` -> ``_rad_s``; any other
-    name is the model's own, in the same unit.
-    """
-
-    name: str
-    factor: float = 1.0
-
-
-#: Unit suffixes of the scenario and what they become in the models: (suffix, SI suffix, factor).
-UNIT_SUFFIXES = (("_deg_s", "_rad_s", math.pi / 180.0), ("_deg", "_rad", math.pi / 180.0), ("_km", "_m", 1e3))
-
-
-#: The unit each suffix of a field name says, as the JSON Schema's ``unit`` of the field (the
-#: dashboard's editor shows it): the longest suffix first; fields named without a unit suffix
-#: but with a unit are listed by name (UNIT_NAMES).
-UNIT_TEXT_SUFFIXES = (
-    ("_mol_per_day", "mol/day"), ("_deg_s", "deg/s"), ("_kg_m3", "kg/m^3"), ("_kgm2", "kg m^2"), ("_m2", "m^2"),
-    ("_mNm", "mN m"), ("_km", "km"), ("_deg", "deg"), ("_kg", "kg"), ("_Pa", "Pa"), ("_rpm", "rpm"), ("_W", "W"),
-    ("_K", "K"), ("_days", "days"), ("_years", "years"), ("_pct", "%"), ("_moles", "mol"), ("_m", "m"), ("_s", "s"),
-)
-UNIT_NAMES = {"f107": "sfu", "f107a": "sfu", "f107_min": "sfu", "f107_max": "sfu", "r": "1/(N m)^2"}
-
-
-def field_unit(field: str) -> str | None:
-    """The unit of scenario field ``field`` from its name (``altitude_km``: km), or None (a pure number)."""
-    if field in UNIT_NAMES:
-        return UNIT_NAMES[field]
-    return next((unit for suffix, unit in UNIT_TEXT_SUFFIXES if field.endswith(suffix)), None)
-
-
-def core_name(field: str, info=None) -> tuple[str, float]:
-    """(the model's parameter name, the factor to its unit) of scenario field ``field``."""
-    for meta in getattr(info, "metadata", ()) or ():
-        if isinstance(meta, Core):
-            return meta.name, meta.factor
-    for suffix, si_suffix, factor in UNIT_SUFFIXES:
-        if field.endswith(suffix):
-            return field[: -len(suffix)] + si_suffix, factor
-    return field, 1.0
-
-
-class _Section(BaseModel):
-    """Common configuration: unknown fields rejected, no NaN/inf, immutable."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
-
-    def to_core(self, *, exclude: tuple[str, ...] = ()) -> dict[str, Any]:
-        """The section's own values as keyword arguments of the models, in SI (:func:`core_name`).
-
-        Vectors become numpy arrays; sub-sections and the fields in ``exclude`` are left out.
-        """
-        import numpy as np
-
-        out: dict[str, Any] = {}
-        for field, name, factor in type(self)._core_names():
-            value = getattr(self, field)
-            if field in exclude or isinstance(value, BaseModel) or (isinstance(value, list) and value and isinstance(value[0], BaseModel)):
-                continue
-            if isinstance(value, tuple):
-                value = np.array(value, dtype=float) * factor
-            elif isinstance(value, (int, float)) and not isinstance(value, bool) and factor != 1.0:
-                value = value * factor
-            out[name] = value
-        return out
-
-    @classmethod
-    def _core_names(cls) -> tuple[tuple[str, str, float], ...]:
-        """(field, the model's name, factor) of every field, worked out once per section class."""
-        names = cls.__dict__.get("_core_names_cache")
-        if names is None:
-            names = tuple((field, *core_name(field, info)) for field, info in cls.model_fields.items())
-            type.__setattr__(cls, "_core_names_cache", names)
-        return names
-
-    @classmethod
-    def core_fields(cls) -> dict[str, str]:
-        """{the models' parameter name: this section's field name} (to name a model's error)."""
-        return {name: field for field, name, _ in cls._core_names()}
-
-
-def _cross_error(loc: tuple, message: str, value: Any) -> ValidationError:
-    """A cross-field ("inconsistent") error at ``loc``, relative to the model being validated.
-
-    Raised from a model validator, pydantic keeps the location and prefixes the parents'.
-    """
-    return ValidationError.from_exception_data(
-        "Scenario", [InitErrorDetails(type=PydanticCustomError("inconsistent", "{reason}", {"reason": message}), loc=loc, input=value)]
-    )
-
-
-Inertia = Annotated[float, Field(gt=1e-9, le=1e6, description="principal moment, kg m^2"), JSON_NUMBER]
-
-
-class SpacecraftSpec(_Section):
-    """Geometry and masses (paper section 3.1, Eq. 15). Lengths in m, masses in kg."""
-
-    cubesat_edge_m: Number = Field(_CONFIG.cubesat_edge_m, gt=1e-3, le=10.0, description="CubeSat edge a, m")
-    cubesat_mass_kg: Number = Field(_CONFIG.cubesat_mass_kg, gt=1e-3, le=1000.0, description="CubeSat mass m1, kg")
-    sail_count: Annotated[Integer, Core("n_sails")] = Field(_CONFIG.n_sails, ge=2, le=int(LIMITS["sail_count_max"]), multiple_of=2, description="number of sails n (even)")
-    sail_length_m: Number = Field(_CONFIG.sail_length_m, gt=1e-3, le=100.0, description="sail length l along z_b, m")
-    sail_width_m: Number = Field(_CONFIG.sail_width_m, gt=1e-3, le=100.0, description="sail width w along y_b, m")
-    sail_mass_kg: OptionalNumber = Field(
-        _CONFIG.sail_mass_kg, ge=0.0, le=100.0,
-        description="mass of one sail m3, kg; null = sail_areal_density_kg_m2 x the sail's area (so it follows sail_scale)")
-    sail_areal_density_kg_m2: Number = Field(
-        _CONFIG.sail_areal_density_kg_m2, ge=0.0, le=1.0,
-        description="mass per area of the sail film, kg/m^2, where sail_mass_kg is null (default 0.01065: Kapton HN 30HN, "
-                    "7.5 um at 1420 kg/m^3, DuPont datasheet H-38492)")
-    element_mass_kg: Number = Field(_CONFIG.element_mass_kg, ge=0.0, le=10.0, description="mass of one element (motor) m2, kg")
-    frame_mass_kg: Number = Field(_CONFIG.frame_mass_kg, ge=0.0, le=100.0, description="inflatable frame mass m4, kg")
-    sail_scale: Number = Field(
-        1.0, gt=1e-3, le=16.0,
-        description="multiplies each sail's area, keeping its aspect ratio (Fig. 14); applied to sail_length_m and sail_width_m",
-    )
-    inertia_override_kgm2: Annotated[tuple[Inertia, Inertia, Inertia] | None, Core("inertia_kgm2")] = Field(
-        tuple(float(j) for j in PAPER_TABLE1_INERTIA_KGM2),
-        description="[Jx, Jy, Jz] at sail_scale 1, used by the attitude model instead of Eq. (15), times Eq. (15)'s ratio "
-                    "tr I(sail_scale) / tr I(1) at another sail scale; null = from geometry. Baseline: Table 1",
-    )
-
-
-class SurfaceSpec(_Section):
-    """Gas-surface interaction of the sail film (Eq. 11)."""
-
-    sigma_n: Number = Field(_SURFACE.sigma_n, ge=0.0, le=1.0, description="normal accommodation coefficient")
-    sigma_t: Number = Field(_SURFACE.sigma_t, ge=0.0, le=1.0, description="tangential accommodation coefficient")
-    wall_temperature_K: Number = Field(_SURFACE.wall_temperature_K, gt=1.0, le=5000.0, description="sail temperature Tw, K")
-    faces: Literal["two", "one"] = Field(_SURFACE.faces, description='"two": both faces of the thin sail; "one": windward only (the paper)')
-
-
-class SolarCycleSpec(_Section):
-    """Sinusoidal solar cycle for the orbit and lifetime models (idsice_core.models.solar.SolarCycle)."""
-
-    f107_min: Number = Field(_CYCLE.f107_min, ge=0.0, le=400.0, description="F10.7 at solar minimum, sfu")
-    f107_max: Number = Field(_CYCLE.f107_max, ge=0.0, le=400.0, description="F10.7 at solar maximum, sfu")
-    period_days: Annotated[Number, Core("period_days")] = Field(_CYCLE.period_days, ge=365.0, le=20000.0, description="cycle length, days")
-    phase_deg: Number = Field(math.degrees(_CYCLE.phase_rad), ge=0.0, le=360.0, description="phase at the epoch, deg: 0 at minimum, 180 at maximum")
-
-    @model_validator(mode="after")
-    def _max_above_min(self) -> "SolarCycleSpec":
-        if self.f107_max < self.f107_min:
-            raise _cross_error(("f107_max",), f"f107_max ({self.f107_max:g}) must not be below f107_min ({self.f107_min:g})", self.f107_max)
-        return self
-
-
-class EnvironmentSpec(_Section):
-    """Atmosphere model and space weather (NRLMSIS always gets the indices explicitly).
-
-    ``space_weather`` says where the de-orbit and the lifetime take their indices from:
-
-    - ``"constant"`` (default): f107, f107a and ap for the whole run;
-    - ``"cycle"``: the sinusoidal ``solar_cycle`` (its defaults if null), with Ap = ap;
-    - ``"celestrak"``: CelesTrak's observed and predicted indices at each point's own date
-      (the bundled file, or ``space_weather_file``), then the documented mean-cycle fallback
-      (idsice_core.models.space_weather); the sizing and attitude flows then take the file's
-      indices at the epoch too.
-
-    f107, f107a and ap set the attitude and frame flows in the other two cases. A file written
-    before this field existed that gives ``solar_cycle`` means ``"cycle"``.
-    """
-
-    atmosphere: Literal["nrlmsis2.1", "exponential"] = "nrlmsis2.1"
-    space_weather: Literal["constant", "cycle", "celestrak"] = Field(
-        "constant", description='where the orbit parts take F10.7, F10.7a and Ap from: "constant" (f107, f107a, ap), "cycle" '
-                                '(solar_cycle) or "celestrak" (observed and predicted, at each date; source '
-                                'https://celestrak.org/SpaceData/)')
-    space_weather_file: str | None = Field(
-        None, min_length=1, max_length=4096,
-        description='a CelesTrak space-weather file (SW-All.txt format) for "celestrak"; null = the copy bundled with IDSICE '
-                    '(observed to 2025-07-20, predicted to 2041-10)')
-    storm_time_ap: bool = Field(False, description='"celestrak" only: give NRLMSIS the 7-element 3-hourly ap history (its '
-                                                   'storm-time option) instead of the daily Ap')
-    f107: Number = Field(_WEATHER.f107, ge=0.0, le=400.0, description="daily F10.7 of the previous day, sfu")
-    f107a: Number = Field(_WEATHER.f107a, ge=0.0, le=400.0, description="81-day mean F10.7, sfu")
-    ap: Number = Field(_WEATHER.ap, ge=0.0, le=400.0, description="daily Ap index")
-    f107_scale: Number = Field(
-        1.0, ge=F107_SCALE_RANGE[0], le=F107_SCALE_RANGE[1],
-        description="multiplies F10.7 and F10.7a of the orbit parts (deorbit, lifetime, track) whatever space_weather says, "
-                    "capped at 400 sfu; 1 = as given. The disposal Monte Carlo draws it (compliance.f107_log_sigma)")
-    epoch: datetime = Field(_EPOCH_DEFAULT, description="ISO 8601 UTC, e.g. 2019-01-01T00:00:00Z (1950-2100)")
-    latitude_deg: Number = Field(0.0, ge=-90.0, le=90.0, description="geodetic latitude of the attitude-model atmosphere, deg")
-    longitude_deg: Number = Field(0.0, ge=-180.0, le=360.0, description="longitude of the attitude-model atmosphere, deg")
-    solar_cycle: SolarCycleSpec | None = Field(None, description='the cycle of space_weather "cycle" (null: its defaults)')
-
-    @model_validator(mode="before")
-    @classmethod
-    def _cycle_of_older_files(cls, data):
-        # before space_weather existed, a solar_cycle meant the cycle
-        if isinstance(data, dict) and "space_weather" not in data and data.get("solar_cycle") is not None:
-            return {**data, "space_weather": "cycle"}
-        return data
-
-    @model_validator(mode="after")
-    def _consistent(self) -> "EnvironmentSpec":
-        if self.space_weather == "cycle" and self.solar_cycle is None:
-            object.__setattr__(self, "solar_cycle", SolarCycleSpec())
-        for name, value in (("space_weather_file", self.space_weather_file is not None), ("storm_time_ap", self.storm_time_ap)):
-            if value and self.space_weather != "celestrak":
-                raise _cross_error((name,), f'{name} applies to space_weather "celestrak" only, not {self.space_weather!r}',
-                                   getattr(self, name))
-        return self
-
-    @field_validator("epoch", mode="before")
-    @classmethod
-    def _date_time_text(cls, value):
-        # pydantic would also take a number, or a string of digits, as Unix time: the schema says date-time text
-        if isinstance(value, datetime) or (isinstance(value, str) and _DATE_TIME_START.match(value)):
-            return value
-        raise PydanticCustomError("datetime_type", "epoch must be an ISO 8601 date and time, e.g. 2019-01-01T00:00:00Z")
-
-    @field_validator("epoch")
-    @classmethod
-    def _utc(cls, value: datetime) -> datetime:
-        if value.tzinfo is None or value.utcoffset() is None:
-            raise ValueError("epoch must state its time zone: UTC, e.g. 2019-01-01T00:00:00Z")
-        try:
-            value = value.astimezone(timezone.utc)
-        except OverflowError:  # year 1 east of UTC, or year 9999 west of it: outside datetime's range in UTC
-            value = None
-        if value is None or not _EPOCH_MIN <= value <= _EPOCH_MAX:
-            raise ValueError("epoch must be between 1950-01-01 and 2100-12-31 UTC")
-        return value
-
-
-class LqrSpec(_Section):
-    """LQR weights of section 4.1: Q = diag((180/pi)^2 q_angle I3, (180/pi)^2 q_rate I3), R = r I3."""
-
-    q_angle: Number = Field(_LQR.q_angle, ge=0.0, le=1e12, description="weight on the Euler angles (paper: 1)")
-    q_rate: Number = Field(_LQR.q_rate, ge=0.0, le=1e12, description="weight on the Euler rates (paper: 0)")
-    r: Number = Field(_LQR.r, gt=1e-6, le=1e20, description="weight on the torque, 1/(N m)^2 (paper: 1e12)")
-    horizon: Literal["infinite", "finite"] = Field(
-        _ATTITUDE["horizon"], description='"infinite": algebraic Riccati; "finite": Eq. (33) with K(t_f) = 0 at t_f = duration_s'
-    )
-
-
-class FailedElementSpec(_Section):
-    """An element stuck at a fixed angle (frames.py numbering)."""
-
-    sail: Integer = Field(ge=0, le=int(LIMITS["sail_count_max"]) - 1, description="sail index 0..n-1, in order of increasing y_b")
-    element: Annotated[Literal[1, 2], _json_typed("literal_error", "Input should be 1 or 2")] = Field(description="1: top, z = +l/2; 2: bottom, z = -l/2")
-    stuck_deg: Number = Field(ge=-180.0, le=180.0, description="angle the element is stuck at, deg (0 = face-on)")
-
-
-_Angle = Annotated[float, Field(ge=-180.0, le=180.0), JSON_NUMBER]
-_Rate = Annotated[float, Field(ge=-10.0, le=10.0), JSON_NUMBER]
-Angle3 = tuple[_Angle, _Angle, _Angle]
-Rate3 = tuple[_Rate, _Rate, _Rate]
-
-
-class AttitudeSpec(_Section):
-    """Attitude-control case (AC mode), Table 1, on a circular orbit at ``altitude_km``."""
-
-    altitude_km: Number = Field(TABLE1_ALTITUDE_M / 1e3, ge=150.0, le=1000.0, description="circular-orbit altitude, km")
-    initial_euler_deg: Angle3 = Field(tuple(float(math.degrees(a)) for a in TABLE1_INITIAL_EULER_RAD), description="[roll, pitch, yaw] at t = 0, deg (1-2-3 sequence)")
-    initial_rates_deg_s: Rate3 = Field(tuple(float(math.degrees(w)) for w in TABLE1_INITIAL_RATES_RAD_S), description="Euler-angle rates at t = 0, deg/s")
-    duration_s: Number = Field(_ATTITUDE["duration_s"], gt=0.0, le=LIMITS["attitude_duration_s_max"], description="simulated time, s")
-    control_period_s: Number = Field(
-        _ATTITUDE["control_period_s"], ge=LIMITS["attitude_control_period_s_min"], le=600.0, description="control (zero-order-hold) period, s"
-    )
-    lqr: Annotated[LqrSpec, Core("weights")] = LqrSpec()
-    failed_elements: Annotated[list[FailedElementSpec], Core("failed")] = Field(
-        default_factory=list, max_length=int(LIMITS["failed_elements_max"]),
-        description="stuck elements: held by the attitude loop, and in the de-orbit and lifetime (deorbit.mode DO or OF, "
-                    "where deorbit.cd is null: the free-molecular model's Cd) each sail twisted linearly between its two "
-                    "element angles (Eq. 14); TUMBLE and CS do not depend on them",
-    )
-    series_points: Integer = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
-
-    @field_validator("control_period_s")
-    @classmethod
-    def _steps(cls, period: float, info) -> float:
-        duration = info.data.get("duration_s")
-        limit = LIMITS["attitude_steps_max"]
-        if duration is not None and period > duration:
-            raise PydanticCustomError(
-                "inconsistent", "{reason}", {"reason": f"control_period_s ({period:g} s) must not exceed duration_s ({duration:g} s)"})
-        if duration is not None and duration / period > limit:
-            reason = f"duration_s / control_period_s = {duration / period:.0f} control steps exceeds the limit attitude_steps_max = {limit:g}"
-            raise PydanticCustomError("limit_exceeded", "{reason}", {"reason": reason, "limit": "attitude_steps_max"})
-        return period
-
-    @field_validator("failed_elements")
-    @classmethod
-    def _unique(cls, failed: list[FailedElementSpec]) -> list[FailedElementSpec]:
-        seen = set()
-        for item in failed:
-            key = (item.sail, item.element)
-            if key in seen:
-                raise ValueError(f"element (sail {item.sail}, element {item.element}) is listed twice")
-            seen.add(key)
-        return failed
-
-
-class MotorSpec(_Section):
-    """Stepper motor of each element, Table 2 (OT-16GA030PA-115)."""
-
-    rated_power_W: Number = Field(_MOTOR.rated_power_W, gt=0.0, le=100.0, description="rated power, W")
-    rated_speed_rpm: Number = Field(_MOTOR.rated_speed_rpm, gt=MIN_RATED_SPEED_RPM, le=10000.0, description="rated speed, rpm")
-    rated_torque_mNm: Number = Field(_MOTOR.rated_torque_mNm, gt=0.0, le=10000.0, description="rated torque, mN m")
-    step_deg: Annotated[Number, Core("step_deg")] = Field(_MOTOR.step_deg, ge=0.0, lt=90.0, description="step angle, deg; 0 = no quantisation")
-
-
-_GasTemperature = Annotated[float, Field(gt=1.0, le=1000.0), JSON_NUMBER]
-
-
-class FrameSpec(_Section):
-    """Inflatable frame: the paper's model (section 5.1, Eqs. 34-37) and its pressure limits at the
-    cold and the hot case (burst, wrinkling; docs/frame.md); defaults documented in
-    idsice_core.models.inflatable_frame."""
-
-    gas_moles: Number = Field(DEFAULT_GAS_MOLES, ge=0.0, le=1e4, description="gas in the frame, mol")
-    tube_inner_radius_m: Number = Field(_FRAME.tube_inner_radius_m, gt=1e-4, le=1.0, description="tube inner radius r, m")
-    wall_thickness_m: Number = Field(_FRAME.wall_thickness_m, gt=1e-7, le=0.1, description="wall thickness d, m")
-    wall_modulus_Pa: Number = Field(_FRAME.wall_modulus_Pa, gt=1e3, le=1e12, description="wall Young's modulus E2, Pa")
-    allowable_stress_Pa: Number = Field(_FRAME.allowable_stress_Pa, gt=1e3, le=1e11, description="allowable stress [sigma], Pa")
-    wall_density_kg_m3: Number = Field(_FRAME.wall_density_kg_m3, gt=1.0, le=25000.0,
-                                       description="density of the wall film, kg/m^3 (Kapton HN: 1420): the film's mass against "
-                                                   "spacecraft.frame_mass_kg")
-    deflection_ratio: Number = Field(_FRAME.deflection_ratio, gt=1e-6, le=1.0, description="allowable deflection / span, epsilon")
-    gas_gamma: Number = Field(_FRAME.gas_gamma, ge=1.0, le=5.0 / 3.0, description="gas heat-capacity ratio gamma")
-    gas_temperature_K: Number = Field(_FRAME.gas_temperature_K, gt=1.0, le=1000.0,
-                                      description="gas temperature T of the paper's model (Eqs. 34-37), K")
-    gas_temperature_range_K: tuple[_GasTemperature, _GasTemperature] = Field(
-        _FRAME.gas_temperature_range_K,
-        description="[cold, hot] case of the gas temperature, K: the hot case checks burst, the cold case wrinkling and the "
-                    "paper's limits. Default -60 C to +85 C, from CubeSat thermal practice (idsice_core.models.inflatable_frame)")
-    leak_rate_mol_per_day: Annotated[Number, Core("leak_rate_mol_s", 1.0 / 86400.0)] = Field(
-        DEFAULT_LEAK_RATE_MOL_S * 86400.0, ge=0.0, le=1e4,
-        description="gas lost per day, mol/day; 0 = a sealed tube (the default). Gives the time until the gas falls below the window")
-    load_altitude_km: OptionalNumber = Field(
-        None, ge=100.0, le=1000.0,
-        description="altitude of the load case (sails face-on, DO), km; null = the orbit's perigee (orbit.perigee_alt_km, or orbit.tle's)",
-    )
-
-    @field_validator("gas_temperature_range_K")
-    @classmethod
-    def _cold_then_hot(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if value[0] > value[1]:
-            raise PydanticCustomError("inconsistent", "{reason}", {
-                "reason": f"gas_temperature_range_K must be [cold, hot] with cold <= hot, got [{value[0]:g}, {value[1]:g}] K"})
-        return value
-
-
-#: Range of the orbit's perigee and apogee altitudes, km (the fields' bounds, and a TLE's).
-ORBIT_ALT_KM = (100.0, 1000.0)
-
-
-def tle_orbit(lines: Sequence[str]):
-    """The :class:`~idsice_core.models.tle.TleState` of ``orbit.tle`` and its osculating
-    :class:`~idsice_core.models.orbit.OrbitElements`; raises :class:`~idsice_core.models.tle.TleError`
-    for a bad TLE and for an orbit outside the bounds of the orbit fields (:data:`ORBIT_ALT_KM`)."""
-    state = read_tle(*lines)
-    elements = state.orbit_elements()
-    low, high = ORBIT_ALT_KM
-    perigee_km, apogee_km = elements.perigee_alt_m / 1e3, elements.apogee_alt_m / 1e3
-    if perigee_km < low:
-        raise TleError(f"the TLE's osculating perigee altitude is {perigee_km:.1f} km, below {low:g} km: the orbit is decaying "
-                       "(or has decayed) and cannot start a de-orbit")
-    if apogee_km > high:
-        raise TleError(f"the TLE's osculating apogee altitude is {apogee_km:.1f} km, above {high:g} km, the bound of orbit.apogee_alt_km")
-    return state, elements
-
-
-def _tle_lines(value):
-    """``orbit.tle`` before validation: null, or a list of two strings (each line's rules are the model's)."""
-    if value is None:
-        return None
-    if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(isinstance(line, str) for line in value):
-        if not isinstance(value, (list, tuple)):
-            got = type(value).__name__
-        elif len(value) != 2:
-            got = f"a list of {len(value)}"
-        else:
-            got = "a list holding " + " and ".join(type(line).__name__ for line in value)
-        raise PydanticCustomError("tle_type", "orbit.tle must be the two lines of a TLE, a list of two strings, or null; got {got}",
-                                  {"got": got})
-    return tuple(value)
-
-
-class OrbitSpec(_Section):
-    """Initial osculating orbit of the de-orbit phase, Table 3. Altitudes above the ellipsoid's equatorial radius.
-
-    With ``tle`` the TLE sets the initial state and the epoch of the orbit parts; the other
-    fields are kept as written but do not set the state (the TLE wins).
-    """
-
-    perigee_alt_km: Number = Field(_TABLE3.perigee_alt_m / 1e3, ge=ORBIT_ALT_KM[0], le=ORBIT_ALT_KM[1], description="perigee altitude, km")
-    apogee_alt_km: Number = Field(_TABLE3.apogee_alt_m / 1e3, ge=ORBIT_ALT_KM[0], le=ORBIT_ALT_KM[1], description="apogee altitude, km")
-    inclination_deg: Number = Field(math.degrees(_TABLE3.inclination_rad), ge=0.0, le=180.0, description="inclination, deg")
-    raan_deg: Number = Field(math.degrees(_TABLE3.raan_rad), ge=0.0, le=360.0, description="right ascension of the ascending node, deg")
-    arg_perigee_deg: Number = Field(math.degrees(_TABLE3.arg_perigee_rad), ge=0.0, le=360.0, description="argument of perigee, deg")
-    true_anomaly_deg: Number = Field(math.degrees(_TABLE3.true_anomaly_rad), ge=0.0, le=360.0, description="true anomaly at the epoch, deg")
-    tle: Annotated[tuple[str, str] | None, BeforeValidator(_tle_lines)] = Field(
-        None,
-        description=(
-            "the two lines of a NORAD TLE (69 characters each, checksums and catalogue numbers checked), or null. When given, "
-            "the TLE wins: SGP4 at the TLE epoch (its TEME frame is the propagator's ECI) sets the initial state, and the TLE "
-            "epoch is the start of the deorbit, lifetime and track; the other orbit fields are kept but not used for the state, "
-            "frame.load_altitude_km null and the deorbit's free-molecular Cd and area take the TLE's osculating perigee, and "
-            "environment.epoch stays the epoch of the attitude and sizing flows. The osculating perigee and apogee must lie in "
-            f"[{ORBIT_ALT_KM[0]:g}, {ORBIT_ALT_KM[1]:g}] km, the perigee at or above deorbit.end_alt_km"
-        ),
-    )
-
-    @field_validator("tle")
-    @classmethod
-    def _readable_tle(cls, value: tuple[str, str] | None) -> tuple[str, str] | None:
-        if value is None:
-            return None
-        try:
-            state, _ = tle_orbit(value)
-        except IdsiceError as exc:
-            raise PydanticCustomError("tle_invalid", "{reason}", {"reason": str(exc)}) from None
-        return state.line1, state.line2
-
-    def tle_state(self):
-        """(the :class:`~idsice_core.models.tle.TleState`, its osculating OrbitElements) of ``tle``, or None."""
-        return None if self.tle is None else tle_orbit(self.tle)
-
-    @property
-    def start_perigee_alt_km(self) -> float:
-        """The perigee the orbit parts start from, km: the TLE's osculating one when ``tle`` is given."""
-        tle = self.tle_state()
-        return self.perigee_alt_km if tle is None else tle[1].perigee_alt_m / 1e3
-
-    @model_validator(mode="after")
-    def _apogee_above_perigee(self) -> "OrbitSpec":
-        if self.apogee_alt_km < self.perigee_alt_km:
-            raise _cross_error(
-                ("apogee_alt_km",),
-                f"apogee_alt_km ({self.apogee_alt_km:g}) must not be below perigee_alt_km ({self.perigee_alt_km:g})",
-                self.apogee_alt_km,
-            )
-        return self
-
-
-class DeorbitSpec(_Section):
-    """De-orbit case (Table 3): ballistic data and stop conditions."""
-
-    mode: Literal["DO", "OF", "CS", "TUMBLE"] = Field(
-        "DO", description="attitude of the drag model: DO: sails face-on; OF: edge-on; CS: stowed 1U cube; TUMBLE: random "
-                          "tumbling, Cd A averaged over uniformly random attitudes. Used where cd or area_m2 is null")
-    mass_kg: OptionalNumber = Field(PAPER_TABLE3_MASS_KG, gt=0.0, le=1000.0, description="mass, kg; null = the spacecraft's total mass")
-    cd: OptionalNumber = Field(
-        PAPER_TABLE3_CD, gt=0.0, le=10.0,
-        description="drag coefficient, used as given; null = from the free-molecular model (Eq. 28) in the mode, with "
-                    "attitude.failed_elements")
-    area_m2: OptionalNumber = Field(
-        None, gt=0.0, le=1e4,
-        description="drag reference area, m^2, used as given; null = from geometry and mode (n l w + a^2 deployed: 64.01 m^2 "
-                    "for the paper's design, Table 3's 64 m^2 of sails plus the 1U face; it follows spacecraft.sail_scale)")
-    end_alt_km: Number = Field(_END_ALT_M / 1e3, ge=80.0, le=200.0, description="altitude counted as re-entry, km")
-    max_days: Annotated[Number, Core("max_duration_s", 86400.0)] = Field(30.0, gt=0.0, le=LIMITS["deorbit_max_days_max"], description="longest propagation, days")
-    series_points: Integer = Field(301, ge=2, le=int(LIMITS["series_points_max"]), description="samples per returned time series")
-    launch_dates: Integer = Field(
-        DEFAULT_LAUNCH_DATES, ge=0, le=int(LIMITS["launch_dates_max"]),
-        description="launch dates of lifetime.vs_epoch, evenly over launch_span_years from the epoch; 0 = none")
-    launch_span_years: Number = Field(DEFAULT_LAUNCH_SPAN_S / SECONDS_PER_JULIAN_YEAR, gt=0.0, le=30.0,
-                                      description="span of the launch dates, Julian years (default one mean solar cycle)")
-    lifetime_horizon_years: Number = Field(
-        DEFAULT_HORIZON_S / SECONDS_PER_JULIAN_YEAR, ge=5.0, le=100.0,
-        description="how far the lifetime part searches for the re-entry, Julian years (later: not re-entered)")
-
-
-class ComplianceSpec(_Section):
-    """The disposal Monte Carlo of the ``compliance`` part (idsice_core.mission.compliance).
-
-    Each sample draws, from PCG64(``seed``): the solar activity (F10.7 and F10.7a of the whole
-    life times k, ln k normal with ``f107_log_sigma``, truncated at 3 sigma), Cd (uniform within
-    +-``cd_spread_pct``), the mass (uniform within +-``mass_spread_pct``), the start date
-    (uniform over ``launch_window_days`` after the epoch) and the attitude of the disposal:
-    TUMBLE with ``p_tumble``, the sails never deployed (CS) with ``p_stowed``, one or two stuck
-    elements (a row of the failure table, drawn evenly) with ``p_one_stuck`` / ``p_two_stuck``,
-    else the scenario's own ``deorbit.mode``. The probabilities are assumptions of the
-    analyst, not flight statistics.
-    """
-
-    samples: Integer = Field(1000, ge=10, le=int(LIMITS["compliance_samples_max"]),
-                             description="Monte Carlo samples (the 95 % interval of P shrinks as 1/sqrt(samples))")
-    seed: Integer = Field(0, ge=0, le=2**63 - 1, description="seed of the draws (numpy PCG64): the same seed, the same samples")
-    f107_log_sigma: Number = Field(
-        0.15, ge=0.0, le=0.5,
-        description="standard deviation of ln k, the factor on F10.7 and F10.7a over a sample's whole life (0.15: k within "
-                    "0.78-1.28 at 90 %)")
-    cd_spread_pct: Number = Field(10.0, ge=0.0, le=50.0, description="Cd uniform within +- this %, of the value the lifetime uses")
-    mass_spread_pct: Number = Field(5.0, ge=0.0, le=50.0, description="mass uniform within +- this %")
-    launch_window_days: Number = Field(
-        365.0, ge=0.0, le=3653.0,
-        description="the disposal starts uniformly over this many days after the epoch (launch, or with orbit.tle the sail's "
-                    "deployment: the TLE's osculating orbit, flown from the later date)")
-    p_tumble: Number = Field(0.05, ge=0.0, le=1.0, description="probability that the sail tumbles (attitude control lost): TUMBLE")
-    p_stowed: Number = Field(0.02, ge=0.0, le=1.0, description="probability that the sails never deploy: CS, the 1U cube")
-    p_one_stuck: Number = Field(0.05, ge=0.0, le=1.0, description="probability of one stuck element (a single-failure row of the failure table)")
-    p_two_stuck: Number = Field(0.01, ge=0.0, le=1.0, description="probability of two stuck elements (a double-failure row of the failure table)")
-    failure_stuck_deg: OptionalNumber = Field(
-        None, ge=-180.0, le=180.0,
-        description="angle the elements of the failure table stick at, deg; null = in place, at the attitude mode's operating "
-                    "point (as idsice_core.models.faults.redundancy_table)")
-    horizon_years: Number = Field(30.0, ge=25.0, le=100.0,
-                                  description="lifetime search horizon of a sample, Julian years; later re-entries count as beyond it")
-
-    @model_validator(mode="after")
-    def _probabilities(self) -> "ComplianceSpec":
-        total = self.p_tumble + self.p_stowed + self.p_one_stuck + self.p_two_stuck
-        if total > 1.0 + 1e-12:
-            raise _cross_error(("p_two_stuck",), f"p_tumble + p_stowed + p_one_stuck + p_two_stuck = {total:g} must not exceed 1 "
-                               "(the rest is the nominal attitude)", self.p_two_stuck)
-        limit = LIMITS["compliance_sample_years_max"]
-        if self.samples * self.horizon_years > limit:
-            reason = (f"samples x horizon_years = {self.samples * self.horizon_years:g} exceeds the limit "
-                      f"compliance_sample_years_max = {limit:g}")
-            raise ValidationError.from_exception_data("ComplianceSpec", [InitErrorDetails(
-                type=PydanticCustomError("limit_exceeded", "{reason}", {"reason": reason, "limit": "compliance_sample_years_max"}),
-                loc=("samples",), input=self.samples)])
-        return self
 
 
 class Scenario(_Section):
