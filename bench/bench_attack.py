@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
+import os
+import queue
 import socket
 import sys
 import threading
@@ -181,14 +184,29 @@ ATTACKS = {"deorbit": attack_deorbit, "keys": attack_keys, "study": attack_study
            "viewer_many": attack_viewer_many, "half_sent": attack_half_sent, "refines": attack_refines}
 
 
-def phase(url, clients, duration_s, attacks: bool, proc) -> dict:
+def _attacker(url: str, names: list[str], nice: int, stop_event, results) -> None:
+    """The attacks ``names``, each from its own thread, in a process of their own (as attackers
+    are: their threads must not share the honest users' interpreter lock), until ``stop_event``."""
+    if nice:
+        os.nice(nice)
+    stop, counts = threading.Event(), {k: 0 for k in names}
+    for name in names:
+        threading.Thread(target=ATTACKS[name], args=(url, stop, counts), name=name, daemon=True).start()
+    stop_event.wait()
+    stop.set()
+    results.put(counts)
+
+
+def phase(url, clients, duration_s, attacks: list[str], proc, attacker_nice: int = 0) -> dict:
     health = Health(url)
     threading.Thread(target=health.run, daemon=True).start()
-    stop, counts = threading.Event(), {k: 0 for k in ATTACKS}
+    context = multiprocessing.get_context("spawn")
+    stop_event, results = context.Event(), context.Queue()
+    attacker = None
     if attacks:
-        for name, fn in ATTACKS.items():
-            threading.Thread(target=fn, args=(url, stop, counts), name=name, daemon=True).start()
-        time.sleep(5)  # the attacks under way before the honest users are timed
+        attacker = context.Process(target=_attacker, args=(url, attacks, attacker_nice, stop_event, results), daemon=True)
+        attacker.start()
+        time.sleep(8)  # the attacks under way before the honest users are timed
     rss = []
     sampler_stop = threading.Event()
 
@@ -203,41 +221,77 @@ def phase(url, clients, duration_s, attacks: bool, proc) -> dict:
     recorders, wall, _ = run_clients(url, clients, duration_s, budget=int(40 * duration_s))
     health.stop.set()
     sampler_stop.set()
-    stop.set()
+    counts = {}
+    if attacker is not None:
+        stop_event.set()
+        try:
+            counts = results.get(timeout=30)
+        except queue.Empty:
+            counts = {"note": "the attacker did not report"}
+        attacker.join(10)
+        if attacker.is_alive():
+            attacker.kill()
     table = latency_table(recorders)
-    return {"update": table["update"], "refine": table["refine"], "evaluate": table["evaluate"],
+    return {"attacks": attacks, "update": table["update"], "refine": table["refine"], "evaluate": table["evaluate"],
             "health": {"n": len(health.lat), "errors": health.errors, "p50_ms": float(np.percentile(health.lat, 50)),
                        "p95_ms": float(np.percentile(health.lat, 95))},
             "errors": sum(r["errors"] for r in table.values()) + health.errors, "attacks_sent": counts,
             "main_rss_mb_max": max(rss) if rss else None, "wall_s": wall}
 
 
+def _ratio(attacked: dict, calm: dict, kind: str) -> float | None:
+    a, c = attacked[kind]["p95_ms"], calm[kind]["p95_ms"]
+    return None if a is None or not c else a / c
+
+
+def _ms(value) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
+def judge(calm: dict, attacked: dict) -> tuple[bool, dict]:
+    """Whether the honest users held (p95 of /health and /update within 3x, no errors), and the ratios."""
+    ratios = {kind: _ratio(attacked, calm, kind) for kind in ("health", "update")}
+    met = attacked["errors"] == 0 and all(r is not None and r <= 3.0 for r in ratios.values())
+    return met, ratios
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clients", type=int, default=10)
     parser.add_argument("--duration-s", type=float, default=60.0)
+    parser.add_argument("--attacks", default=",".join(ATTACKS), help="comma-separated subset of: " + ", ".join(ATTACKS))
+    parser.add_argument("--each", action="store_true", help="also run each attack alone after all of them at once")
+    parser.add_argument("--attacker-nice", type=int, default=0, help="nice increment of the attacker process")
     parser.add_argument("--json")
     args = parser.parse_args(argv)
+    names = [n for n in args.attacks.split(",") if n]
+    unknown = set(names) - set(ATTACKS)
+    if unknown:
+        parser.error(f"unknown attacks {sorted(unknown)}; choose from {', '.join(ATTACKS)}")
+    runs = [names] + ([[n] for n in names] if args.each and len(names) > 1 else [])
     with running_server() as server:
         warm_up(server.url)
-        calm = phase(server.url, args.clients, args.duration_s, False, server.process)
-        attacked = phase(server.url, args.clients, args.duration_s, True, server.process)
-    report = {"clients": args.clients, "duration_s": args.duration_s, "calm": calm, "attacked": attacked}
-    met = attacked["errors"] == 0
-    for kind in ("health", "update"):
-        ratio = attacked[kind]["p95_ms"] / calm[kind]["p95_ms"]
-        report[f"{kind}_p95_ratio"] = ratio
-        met = met and ratio <= 3.0
-        print(f"{kind:>8}: calm p50/p95 {calm[kind]['p50_ms']:.1f}/{calm[kind]['p95_ms']:.1f} ms, under attack "
-              f"{attacked[kind]['p50_ms']:.1f}/{attacked[kind]['p95_ms']:.1f} ms: p95 x{ratio:.2f} (target <= 3)")
-    for kind in ("refine", "evaluate"):
-        print(f"{kind:>8}: calm p95 {calm[kind]['p95_ms']}, under attack p95 {attacked[kind]['p95_ms']} ms (not judged)")
-    print(f"honest errors: calm {calm['errors']}, under attack {attacked['errors']}; attacks sent {attacked['attacks_sent']}; "
-          f"main RSS max {calm['main_rss_mb_max']:.0f} -> {attacked['main_rss_mb_max']:.0f} MB")
-    print("targets: " + ("met" if met else "NOT met"))
+        calm = phase(server.url, args.clients, args.duration_s, [], server.process)
+        attacked_runs = [phase(server.url, args.clients, args.duration_s, run, server.process, args.attacker_nice) for run in runs]
+    report = {"clients": args.clients, "duration_s": args.duration_s, "attacker_nice": args.attacker_nice, "calm": calm,
+              "attacked": attacked_runs}
+    print(f"calm: health p50/p95 {_ms(calm['health']['p50_ms'])}/{_ms(calm['health']['p95_ms'])} ms, update "
+          f"{_ms(calm['update']['p50_ms'])}/{_ms(calm['update']['p95_ms'])} ms, refine p95 {_ms(calm['refine']['p95_ms'])}, "
+          f"evaluate p95 {_ms(calm['evaluate']['p95_ms'])} ms, errors {calm['errors']}")
+    met_all = True
+    for attacked in attacked_runs:
+        met, ratios = judge(calm, attacked)
+        met_all = met_all and met
+        label = "all at once" if len(attacked["attacks"]) > 1 else attacked["attacks"][0]
+        print(f"{label}: health p50/p95 {_ms(attacked['health']['p50_ms'])}/{_ms(attacked['health']['p95_ms'])} ms "
+              f"(x{_ms(ratios['health'])}), update {_ms(attacked['update']['p50_ms'])}/{_ms(attacked['update']['p95_ms'])} ms "
+              f"(x{_ms(ratios['update'])}), refine p95 {_ms(attacked['refine']['p95_ms'])}, evaluate p95 "
+              f"{_ms(attacked['evaluate']['p95_ms'])} ms, honest errors {attacked['errors']}, sent {attacked['attacks_sent']}, "
+              f"main RSS max {_ms(attacked['main_rss_mb_max'])} MB: {'met' if met else 'NOT met'}")
+    print("targets (p95 <= 3x calm, no honest errors): " + ("met" if met_all else "NOT met"))
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
-    return 0 if met else 1
+    return 0 if met_all else 1
 
 
 if __name__ == "__main__":

@@ -74,6 +74,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import (
     Field,
+    PrivateAttr,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -145,6 +146,10 @@ class Study(_StudySection):
     outputs: list[str] = Field(
         ["deorbit.reentry_s"], min_length=1, max_length=STUDY_LIMITS["outputs_max"], description="results wanted, see OUTPUTS"
     )
+    #: Set once this instance's axis values were checked against the base (below): pydantic
+    #: runs an after-validator again when an instance is validated again (FastAPI does so
+    #: with the instance a worker validated, app/bodies.py), and that check is the costly part.
+    _values_checked: bool = PrivateAttr(False)
 
     @field_validator("axes", mode="before")
     @classmethod
@@ -193,8 +198,8 @@ class Study(_StudySection):
                 f"the study has {n} cases and asks for {costly[0]} (costly per case); the limit costly_cases_max is "
                 f"{STUDY_LIMITS['costly_cases_max']}", costly[0], "costly_cases_max",
             )
-        if info.context and info.context.get("trusted"):
-            return self  # a study this module validated and wrote (load_study(trusted=True)): its values were checked then
+        if (info.context and info.context.get("trusted")) or self._values_checked:
+            return self  # a study this module validated and wrote (load_study(trusted=True)), or this very instance again
         base = self.base.to_json_dict()
         for i, axis in enumerate(self.axes):
             parent = _null_container(base, axis.path)
@@ -213,6 +218,7 @@ class Study(_StudySection):
                     if own:
                         loc = ("axes", i, "values", j) if axis.values is not None else ("axes", i, axis.kind)
                         raise _error_at(loc, f"{own[0]['path']} = {value!r} is not valid: {own[0]['msg']}", value) from None
+        self._values_checked = True
         return self
 
     # --- size and cases --------------------------------------------------------------------

@@ -33,8 +33,13 @@ def big_study(values: int = 2000) -> dict:
 
 
 @pytest.mark.slow
-def test_a_large_study_is_validated_in_a_worker_while_health_answers(tmp_path):
+def test_a_large_study_is_validated_in_a_worker_while_health_answers(tmp_path, monkeypatch):
     settings = Settings(store_dir=tmp_path / "s", studies_dir=tmp_path / "j", evaluate_workers=1, study_workers=1)
+    # the axis values are checked in the worker only: FastAPI validates the worker's instance again
+    # in this process, and that re-ran the 8 x 2000 checks there (4 s at 10,000 values, a blocked loop)
+    checked_here = []
+    real = study_module._null_container
+    monkeypatch.setattr(study_module, "_null_container", lambda *a: (checked_here.append(1), real(*a))[1])
     with ThreadServer(create_app(settings)) as srv:
         answered = []
 
@@ -57,6 +62,7 @@ def test_a_large_study_is_validated_in_a_worker_while_health_answers(tmp_path):
             answered.append(("health", 200))
         thread.join(300)
         assert answered[0] == ("health", 200) and answered[1] == ("post", 202)
+        assert checked_here == []
 
 
 def test_a_stored_study_is_not_validated_again_when_read(tmp_path, monkeypatch):

@@ -340,3 +340,27 @@ def test_bad_linked_fields_are_named(axis, where, expect):
 def test_a_linked_field_swept_by_another_axis_is_refused():
     error = one_error({"axes": [F107_LINKED, {"path": "environment.f107a", "values": [100.0]}]})
     assert "swept twice" in error["msg"] and error["path"] == "axes.1.path"
+
+
+def test_an_instance_validated_again_skips_the_value_checks_but_a_new_one_does_not(monkeypatch):
+    """The worker's Study instance, validated again by FastAPI (app/bodies.py), is not checked
+    value by value a second time, also after a trip through pickle; a fresh body always is."""
+    import pickle
+
+    from pydantic import TypeAdapter
+
+    import idsice_core.mission.study as study_module
+
+    body = {"axes": [{"path": "deorbit.mass_kg", "values": [1.0 + 0.01 * i for i in range(40)]}],
+            "outputs": ["sizing.total_mass_kg"]}
+    checks = []
+    real = study_module.Scenario.model_validate
+    monkeypatch.setattr(study_module.Scenario, "model_validate", lambda *a, **k: (checks.append(1), real(*a, **k))[1])
+    study = study_module.Study.model_validate(body)
+    assert len(checks) == 40
+    TypeAdapter(study_module.Study).validate_python(pickle.loads(pickle.dumps(study)), from_attributes=True)
+    assert len(checks) == 40
+    study_module.Study.model_validate(body)
+    assert len(checks) == 80
+    error = one_error({**body, "axes": [{"path": "deorbit.mass_kg", "values": [1.0, -5.0]}]})
+    assert error["path"] == "axes.0.values.1"
