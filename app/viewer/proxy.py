@@ -16,8 +16,8 @@ request head (at most MAX_HEAD_BYTES, within ``header_timeout_s``), then:
   connections are closed. Payloads are streamed through in pieces of at most 64 kB, so no
   message is held in memory whole.
 - **Connection rate**: at most ``max_upgrades_per_s`` new websockets a second (a burst of
-  ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``
-  (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
+  ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``,
+  sent after REFUSED_DELAY_S (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
   second (an attacker reconnecting after each refused message) took /health's p95 to x3.7.
 - **Connection cap**: at most ``max_connections`` websockets at once; a new one closes the
   oldest (close frame 1008). Connections whose head is still to come count too, up to
@@ -44,12 +44,25 @@ MAX_HEAD_BYTES = 16 << 10
 #: Bytes relayed per read.
 CHUNK = 64 << 10
 CLOSE_TOO_BIG, CLOSE_POLICY, CLOSE_PROTOCOL = 1009, 1008, 1002
+#: How long a websocket refused for the rate waits for its 503, s (the Retry-After): a client
+#: that tries again at once is slowed to one try a second per connection, at no cost here.
+REFUSED_DELAY_S = 1.0
 #: How long a closed connection lingers for the client to read its close frame, s.
 LINGER_S = 2.0
 #: How much of a closed connection's remaining input is read and dropped, bytes: the rest of
 #: a message up to viser's own 50 MB limit, so that its sender reads the close frame (a
 #: blocking sender reads nothing until its send is done). Past it the connection is reset.
 LINGER_BYTES = 64 << 20
+
+
+def _new_event_loop() -> asyncio.AbstractEventLoop:
+    """uvloop's loop where it is installed (as uvicorn picks it for the API): its transports
+    accept, read and close connections in C, several times cheaper under a flood of them."""
+    try:
+        import uvloop
+    except ImportError:
+        return asyncio.new_event_loop()
+    return uvloop.new_event_loop()
 
 
 def _close_frame(code: int, reason: str) -> bytes:
@@ -221,7 +234,7 @@ class ViewerGuard:
         return self
 
     def _run(self) -> None:
-        loop = self._loop = asyncio.new_event_loop()
+        loop = self._loop = _new_event_loop()
         asyncio.set_event_loop(loop)  # this thread's loop: gather() below looks it up when nothing is pending
         try:
             self._server = loop.run_until_complete(asyncio.start_server(self._handle, self.host, self.requested_port,
@@ -328,6 +341,7 @@ class ViewerGuard:
             return
         if upgrade and not self._take_upgrade():
             self.stats["over_rate"] += 1
+            await asyncio.sleep(REFUSED_DELAY_S)  # a client that reconnects at once waits too (free here)
             writer.write(_response(503, "Service Unavailable", ["header", "upgrade"],
                                    f"too many new viewer connections: at most {self.max_upgrades_per_s:g} a second "
                                    "(IDSICE_VIEWER_MAX_UPGRADES_PER_S); the viewer tries again by itself", "viewer_busy",
