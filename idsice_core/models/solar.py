@@ -291,21 +291,28 @@ class CaseIndices:
         spans [``start_s``, ``end_s``] (s after their epochs, shaped as ``t_s``) instead of the
         values at ``t_s`` (:meth:`CelesTrakTable.mean_indices`; the F10.7 scale applies to the
         means). The profiles (constant, solar cycle) are smooth and keep their values at ``t_s``."""
-        f107, f107a, ap = (np.array(x, float) for x in self(cases, t_s))
-        if self.table is None:
-            return f107, f107a, ap
         cases = np.asarray(cases)
         t = np.asarray(t_s, float)
         per_point = cases.reshape(cases.shape + (1,) * (t.ndim - cases.ndim))
-        mask = np.broadcast_to(self.observed[per_point], f107.shape)
-        # the points of a case's orbit share its span: one mean per distinct (case, span)
-        keys = np.stack([np.broadcast_to(per_point, f107.shape)[mask],
-                         np.broadcast_to(self._times_ns(cases, start_s), f107.shape)[mask],
-                         np.broadcast_to(self._times_ns(cases, end_s), f107.shape)[mask]])
-        unique, inverse = np.unique(keys, axis=1, return_inverse=True)
-        scale = None if self.f107_scales is None else self.f107_scales[unique[0]]
-        means = self.table.mean_indices(unique[1], unique[2], scale, MAX_INDEX)
-        f107[mask], f107a[mask], ap[mask] = (m[inverse.ravel()] for m in means)
+        if self.table is None:
+            return tuple(np.array(x, float) for x in self(cases, t_s))
+        shape = np.broadcast_shapes(per_point.shape, t.shape)
+        observed = np.broadcast_to(self.observed[per_point], shape)
+        if observed.all():  # the usual batch: nothing to look up at t_s
+            f107, f107a, ap = np.empty(shape), np.empty(shape), np.empty(shape)
+        else:
+            f107, f107a, ap = (np.array(np.broadcast_to(x, shape), float) for x in self(cases, t_s))
+        point_case = np.broadcast_to(per_point, shape)[observed]
+        start = np.broadcast_to(self._times_ns(cases, start_s), shape)[observed]
+        end = np.broadcast_to(self._times_ns(cases, end_s), shape)[observed]
+        # the points of a case's orbit share its span: one mean per case (per distinct span in general)
+        _, first, inverse = np.unique(point_case, return_index=True, return_inverse=True)
+        if not (np.array_equal(start, start[first][inverse]) and np.array_equal(end, end[first][inverse])):
+            _, first, inverse = np.unique(np.stack([point_case, start, end]), axis=1, return_index=True, return_inverse=True)
+        scale = None if self.f107_scales is None else self.f107_scales[point_case[first]]
+        means = self.table.mean_indices(start[first], end[first], scale, MAX_INDEX)
+        inverse = inverse.ravel()
+        f107[observed], f107a[observed], ap[observed] = (m[inverse] for m in means)
         return f107, f107a, ap
 
     def span_ap_history(self, cases, start_s, end_s) -> np.ndarray | None:

@@ -273,7 +273,11 @@ class CelesTrakTable:
         daily, cumulative, _ = self._cumulative(int(np.ceil(np.max(x1, initial=0.0))) + 1)
         width = np.where(short, 1.0, x1 - x0)
         k = np.ones_like(x0) if scale is None else np.broadcast_to(np.asarray(scale, float), x0.shape)
-        capped = k * np.max(daily[:2]) > cap  # spans whose days may reach the cap: summed day by day
+        highest = self.__dict__.get("_highest_f107")
+        if highest is None or highest[0] != daily.shape[1]:
+            highest = (daily.shape[1], float(np.max(daily[:2])))
+            object.__setattr__(self, "_highest_f107", highest)
+        capped = k * highest[1] > cap  # spans whose days may reach the cap: summed day by day
         nodes = np.arange(cumulative.shape[1], dtype=float)
         means = [(np.interp(x1, nodes, c) - np.interp(x0, nodes, c)) / width for c in cumulative]
         means[0], means[1] = np.minimum(k * means[0], cap), np.minimum(k * means[1], cap)
