@@ -32,7 +32,7 @@ Method (Gauss-Newton on the analytic Jacobian of :func:`idsice_core.models.loads
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -355,10 +355,12 @@ class Allocator:
             return self.step_towards(previous, jacobian, torque, target, self.lower, self.upper, self.settings.bias_pull)
         return new
 
-    def solve(self, target, flow_body, previous, *, predicted: Loads | None = None, max_iterations: int | None = None, polish: bool = True) -> Allocation:
+    def solve(self, target, flow_body, previous, *, predicted: Loads | None = None, max_iterations: int | None = None,
+              polish: bool = True, start=None) -> Allocation:
         """Allocate ``target`` (3,) N m for the flow r1_b ``flow_body``.
 
         previous: last period's angles: the warm start and the centre of the rate limit.
+        start: another warm start (the rate limit stays centred on ``previous``).
         predicted: loads already evaluated at ``previous`` (e.g. at the previous attitude);
         then the first step, with the pull towards the operating point, uses them and the
         result is re-evaluated at ``flow_body``. Then Newton steps (least change, halved when
@@ -368,7 +370,7 @@ class Allocator:
         """
         limit = self.settings.max_iterations if max_iterations is None else int(max_iterations)
         lo, hi = self.bounds(previous)
-        deltas = np.minimum(np.maximum(previous, lo), hi)
+        deltas = np.minimum(np.maximum(previous if start is None else start, lo), hi)
         tol = self.tolerance(target)
         iterations = 0
         if predicted is None:
@@ -452,4 +454,16 @@ def allocate(
         raise ConfigurationError(f"flow_body must be a unit 3-vector, got {flow_body!r}", parameter="flow_body")
     allocator = Allocator(config, flow, surface, failed=failed, motor=motor, period_s=period_s, settings=settings, n_nodes=n_nodes)
     previous = allocator.start(previous_deltas_rad)
-    return allocator.solve(target, r1, previous, polish=polish)
+    result = allocator.solve(target, r1, previous, polish=polish)
+    if result.converged:
+        return result
+    # From the operating point the least-change steps can run into an angle bound and stall
+    # short of a command they could reach (a roll-pitch command at 91 % of the envelope's hull:
+    # 19 % left). Half the command first, then the whole from there, reaches it.
+    half = allocator.solve(0.5 * target, r1, previous, polish=False)
+    if not half.converged:
+        return result
+    again = allocator.solve(target, r1, previous, polish=polish, start=half.deltas_rad)
+    if not again.converged and again.residual_Nm @ again.residual_Nm >= result.residual_Nm @ result.residual_Nm:
+        return result
+    return replace(again, iterations=result.iterations + half.iterations + again.iterations)

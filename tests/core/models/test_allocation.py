@@ -76,6 +76,18 @@ def test_allocation_within_2_percent_inside_the_envelope(envelope, a, b, c, frac
     assert np.allclose(result.residual_Nm, result.torque_Nm - command)
 
 
+def test_a_roll_pitch_command_near_the_hull_is_reached_from_a_cold_start(envelope):
+    """Found by the property above in a CI run: equal roll and pitch shares at 91 % of the hull.
+    From the operating point the least-change steps ran into an angle bound and stopped with
+    19 % of the command left; allocate() then goes half-way first and reaches it."""
+    command = 0.5 * 0.9101785327849198 * np.array([envelope[0][0], envelope[0][1], 0.0])
+    result = al.allocate(CONFIG, FLOW_500KM, command, NOMINAL)
+    assert result.converged and not result.saturated
+    assert np.linalg.norm(result.residual_Nm) <= 1e-3 * np.linalg.norm(command)
+    check = sail_loads(CONFIG, result.deltas_rad, NOMINAL, FLOW_500KM)
+    assert np.allclose(check.torque_Nm, result.torque_Nm, rtol=1e-9, atol=1e-15)
+
+
 def test_envelope_matches_the_independent_maximum(envelope):
     # max_torque_numerical (issue 2) maximises each axis from scratch with L-BFGS-B
     from idsice_core.models.authority import max_torque_numerical
