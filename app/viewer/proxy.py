@@ -17,8 +17,9 @@ request head (at most MAX_HEAD_BYTES, within ``header_timeout_s``), then:
   message is held in memory whole.
 - **Connection rate**: at most ``max_upgrades_per_s`` new websockets a second (a burst of
   ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``,
-  sent after REFUSED_DELAY_S (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
-  second (an attacker reconnecting after each refused message) took /health's p95 to x3.7.
+  sent after REFUSED_DELAY_S (viser's client tries again by itself). Each new viewer costs
+  the server a scene; 11 a second (an attacker reconnecting after each refused message)
+  took /health's p95 to x3.7.
 - **Connection cap**: at most ``max_connections`` websockets at once; a new one closes the
   oldest (close frame 1008). Connections whose head is still to come count too, up to
   4 x ``max_connections``, beyond which new ones are closed at once.
