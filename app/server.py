@@ -185,7 +185,8 @@ def start_viewer(host: str, viewer_port: int, settings: Settings | None = None):
     guard = ViewerGuard(host, viewer_port, server.get_port(), allowed_hosts=allowed_hosts_for(settings),
                         dashboard_port=settings.port, cors_origins=list(settings.cors_origins),
                         max_connections=settings.viewer_max_connections, max_message_bytes=settings.viewer_max_message_bytes,
-                        header_timeout_s=settings.header_timeout_s)
+                        header_timeout_s=settings.header_timeout_s, max_upgrades_per_s=settings.viewer_max_upgrades_per_s,
+                        upgrade_burst=max(1, round(2 * settings.viewer_max_upgrades_per_s)))
     try:
         guard.start()
     except OSError as exc:

@@ -71,6 +71,8 @@ class Settings(BaseSettings):
                                   description="longest wait for a request's whole body after its headers, s (then 408)")
     viewer_max_connections: int = Field(64, ge=1, le=10_000,
                                         description="viewer websockets kept at once; a new one beyond closes the oldest")
+    viewer_max_upgrades_per_s: float = Field(4.0, gt=0.0, le=10_000.0,
+                                             description="new viewer websockets accepted a second (a burst of twice as many); 503 beyond")
     viewer_max_message_bytes: int = Field(64 << 10, ge=1024, le=64 << 20,
                                           description="largest websocket message a viewer client may send, bytes (closed with 1009 beyond)")
     store_max_bytes: int = Field(256 << 20, ge=0, description="total size of the scenario store, bytes (507 beyond)")

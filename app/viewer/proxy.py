@@ -15,6 +15,10 @@ request head (at most MAX_HEAD_BYTES, within ``header_timeout_s``), then:
   pass ``max_message_bytes`` is never read: the client gets a close frame 1009 and both
   connections are closed. Payloads are streamed through in pieces of at most 64 kB, so no
   message is held in memory whole.
+- **Connection rate**: at most ``max_upgrades_per_s`` new websockets a second (a burst of
+  ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``
+  (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
+  second (an attacker reconnecting after each refused message) took /health's p95 to x3.7.
 - **Connection cap**: at most ``max_connections`` websockets at once; a new one closes the
   oldest (close frame 1008). Connections whose head is still to come count too, up to
   4 x ``max_connections``, beyond which new ones are closed at once.
@@ -40,8 +44,12 @@ MAX_HEAD_BYTES = 16 << 10
 #: Bytes relayed per read.
 CHUNK = 64 << 10
 CLOSE_TOO_BIG, CLOSE_POLICY, CLOSE_PROTOCOL = 1009, 1008, 1002
-#: How long a closed connection's remaining input is read and dropped, s.
+#: How long a closed connection lingers for the client to read its close frame, s.
 LINGER_S = 2.0
+#: How much of a closed connection's remaining input is read and dropped, bytes: the rest of
+#: a message up to viser's own 50 MB limit, so that its sender reads the close frame (a
+#: blocking sender reads nothing until its send is done). Past it the connection is reset.
+LINGER_BYTES = 64 << 20
 
 
 def _close_frame(code: int, reason: str) -> bytes:
@@ -49,10 +57,11 @@ def _close_frame(code: int, reason: str) -> bytes:
     return bytes([0x88, len(payload)]) + payload
 
 
-def _response(status: int, reason: str, loc: list, msg: str, kind: str) -> bytes:
+def _response(status: int, reason: str, loc: list, msg: str, kind: str, retry_after_s: int | None = None) -> bytes:
     body = json.dumps(error_body(loc, msg, kind)).encode()
+    retry = f"Retry-After: {retry_after_s}\r\n" if retry_after_s is not None else ""
     return (f"HTTP/1.1 {status} {reason}\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\n"
-            "Connection: close\r\n\r\n").encode() + body
+            f"{retry}Connection: close\r\n\r\n").encode() + body
 
 
 class _Relay:
@@ -69,7 +78,8 @@ class _Relay:
     async def close(self, code: int | None = None, reason: str = "") -> None:
         """Close both sides; with ``code``, first send the client a close frame and let it read
         it: the write side is shut (FIN, not RST), and what the client still sends is read and
-        dropped (LINGER_S at most), so that its close frame is not lost in a reset."""
+        dropped (LINGER_BYTES and LINGER_S at most), so that its close frame is not lost in a
+        reset."""
         if self.closed:
             return
         self.closed = True
@@ -88,8 +98,9 @@ class _Relay:
                     await self.writer.drain()
                 if self.writer.can_write_eof():
                     self.writer.write_eof()
-                while await self.reader.read(CHUNK):
-                    pass
+                dropped = 0
+                while dropped < LINGER_BYTES and (chunk := await self.reader.read(CHUNK)):
+                    dropped += len(chunk)
         except (OSError, TimeoutError, ConnectionError, asyncio.IncompleteReadError):
             pass
         finally:
@@ -178,7 +189,8 @@ class ViewerGuard:
 
     def __init__(self, host: str, port: int, upstream_port: int, *, allowed_hosts: frozenset[str] | None,
                  dashboard_port: int, cors_origins: list[str], max_connections: int = 64,
-                 max_message_bytes: int = 64 << 10, header_timeout_s: float = 10.0) -> None:
+                 max_message_bytes: int = 64 << 10, header_timeout_s: float = 10.0,
+                 max_upgrades_per_s: float = 4.0, upgrade_burst: int = 8) -> None:
         self.host, self.requested_port, self.upstream_port = host, port, upstream_port
         self.allowed_hosts = allowed_hosts
         self.dashboard_port = dashboard_port
@@ -186,8 +198,10 @@ class ViewerGuard:
         self.max_connections = max_connections
         self.max_message_bytes = max_message_bytes
         self.header_timeout_s = header_timeout_s
+        self.max_upgrades_per_s, self.upgrade_burst = max_upgrades_per_s, upgrade_burst
+        self._tokens, self._refilled = float(upgrade_burst), None  # the upgrades' token bucket (this loop's time)
         self.stats = {"connections": 0, "refused_host": 0, "refused_origin": 0, "too_big": 0, "evicted": 0,
-                      "protocol_errors": 0, "head_timeouts": 0, "over_cap": 0}
+                      "protocol_errors": 0, "head_timeouts": 0, "over_cap": 0, "over_rate": 0}
         self._relays: OrderedDict[int, _Relay] = OrderedDict()
         self._open = 0
         self._next = 0
@@ -256,6 +270,17 @@ class ViewerGuard:
         same_host = origin_host == host or (is_loopback(origin_host) and is_loopback(host))
         return parts.scheme == "http" and same_host and port in (self.dashboard_port, self.port)
 
+    def _take_upgrade(self) -> bool:
+        """One token of the upgrade bucket (``max_upgrades_per_s``, at most ``upgrade_burst`` saved)."""
+        now = asyncio.get_running_loop().time()
+        if self._refilled is not None:
+            self._tokens = min(float(self.upgrade_burst), self._tokens + (now - self._refilled) * self.max_upgrades_per_s)
+        self._refilled = now
+        if self._tokens < 1.0:
+            return False
+        self._tokens -= 1.0
+        return True
+
     # --- one connection ---------------------------------------------------------------------
     async def _handle(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         self.stats["connections"] += 1
@@ -298,6 +323,15 @@ class ViewerGuard:
             self.stats["refused_origin"] += 1
             writer.write(_response(403, "Forbidden", ["header", "origin"], f"viewer websocket from {origin!r} refused: only "
                                    "the dashboard's own origin (or one in IDSICE_CORS_ORIGINS) may open it", "origin_not_allowed"))
+            await writer.drain()
+            writer.close()
+            return
+        if upgrade and not self._take_upgrade():
+            self.stats["over_rate"] += 1
+            writer.write(_response(503, "Service Unavailable", ["header", "upgrade"],
+                                   f"too many new viewer connections: at most {self.max_upgrades_per_s:g} a second "
+                                   "(IDSICE_VIEWER_MAX_UPGRADES_PER_S); the viewer tries again by itself", "viewer_busy",
+                                   retry_after_s=1))
             await writer.drain()
             writer.close()
             return

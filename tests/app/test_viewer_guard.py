@@ -17,9 +17,11 @@ import http.client
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import psutil
@@ -33,6 +35,8 @@ from tests.browser.harness import REPO, free_port, stop_process, wait_http
 pytestmark = pytest.mark.slow
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 CAP = 4
+#: New viewer websockets a second (a burst of twice as many).
+RATE = 5
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +44,7 @@ def server():
     root = Path(tempfile.mkdtemp(prefix="idsice-viewer-guard-"))
     port, viewer_port = free_port(), free_port()
     env = {**os.environ, "IDSICE_STORE_DIR": str(root / "s"), "IDSICE_STUDIES_DIR": str(root / "j"),
-           "IDSICE_VIEWER_MAX_CONNECTIONS": str(CAP), "PYTHONUNBUFFERED": "1"}
+           "IDSICE_VIEWER_MAX_CONNECTIONS": str(CAP), "IDSICE_VIEWER_MAX_UPGRADES_PER_S": str(RATE), "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--viewer-port", str(viewer_port)],
                             cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
@@ -111,7 +115,12 @@ def test_a_49_mib_message_closes_the_connection_without_memory_growth(server):
         ws.ping().wait(30)
 
 
+def _full_bucket():
+    time.sleep(2.2)  # the bucket refills at RATE a second up to 2 x RATE: full after 2 s
+
+
 def test_connections_beyond_the_cap_close_the_oldest(server):
+    _full_bucket()
     sockets = [_viewer(server, f"tab-cap{i:05d}") for i in range(CAP + 2)]
     try:
         for oldest in sockets[:2]:
@@ -124,3 +133,39 @@ def test_connections_beyond_the_cap_close_the_oldest(server):
     finally:
         for ws in sockets:
             ws.close()
+
+
+def test_new_viewer_connections_beyond_the_rate_get_a_503_and_the_viewer_port_goes_on(server):
+    """An attacker reconnecting after every refused 49 MiB message opened 11 viewers a second, and
+    each one costs the server a scene: /health's p95 went to x3.7. Now at most RATE a second
+    (a burst of 2 x RATE) are let through to viser; the rest get a 503 JSON with Retry-After."""
+    _full_bucket()
+    port = server["viewer_port"]
+    head = "".join(f"{k}: {v}\r\n" for k, v in _upgrade_headers(port).items())
+    answers, start = [], time.monotonic()
+    for i in range(40):
+        with socket.create_connection(("127.0.0.1", port), timeout=30) as s:
+            s.sendall(f"GET /session/tab-rate{i:04d} HTTP/1.1\r\n{head}\r\n".encode())
+            data = b""
+            while b"\r\n\r\n" not in data:
+                chunk = s.recv(65536)
+                if not chunk:
+                    break
+                data += chunk
+            status = int(data.split(b" ", 2)[1])
+            if status == 503:
+                while chunk := s.recv(65536):
+                    data += chunk
+            answers.append((status, data))
+    elapsed = time.monotonic() - start
+    accepted = sum(status == 101 for status, _ in answers)
+    refused = [data for status, data in answers if status == 503]
+    assert accepted + len(refused) == 40
+    assert 2 * RATE <= accepted <= 2 * RATE + RATE * elapsed + 1, (accepted, elapsed)
+    head_503, _, body = refused[0].partition(b"\r\n\r\n")
+    assert b"Retry-After: 1" in head_503 and b"application/json" in head_503
+    detail = json.loads(body)["detail"][0]
+    assert detail["loc"] == ["header", "upgrade"] and detail["type"] == "viewer_busy" and "IDSICE_VIEWER_MAX_UPGRADES_PER_S" in detail["msg"]
+    _full_bucket()
+    with _viewer(server, "tab-rate-after") as ws:  # a second later the viewer opens again
+        ws.ping().wait(30)
