@@ -194,6 +194,10 @@ class WorkerPool:
         self._queues: OrderedDict[str, deque[_Task]] = OrderedDict()
         self._running: dict[str, int] = {}
         self._workers: list[_Worker] = []
+        #: Outcomes decided under the lock, set once it is released: a Future's done callbacks
+        #: run where it is set, and a callback that takes another lock (the live cache's, whose
+        #: holder may be waiting in submit() for this one) must not run under it.
+        self._outcomes: list[tuple[Future, dict]] = []
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_w, False)
         self._closed = False
@@ -312,7 +316,7 @@ class WorkerPool:
             try:
                 idle.conn.send((task.fn, task.args))
             except Exception as exc:  # noqa: BLE001 - e.g. an argument that does not pickle
-                _resolve(task.future, exception=exc)
+                self._outcomes.append((task.future, {"exception": exc}))
                 continue
             idle.task = task
             idle.cpu_start = _cpu_seconds(idle.process.pid) or 0.0
@@ -342,21 +346,21 @@ class WorkerPool:
                 msg = (f"{part} needed more than its CPU-time budget of {task.budget_s:g} s ({setting}, "
                        f"IDSICE_{setting.upper()}) and was stopped"
                        + (f"; its cost grows with {where}: ask for less" if where else ""))
-                _resolve(future, exception=BudgetExceeded(msg, parameter=where, setting=setting,
-                                                          budget_s=task.budget_s))
+                self._outcomes.append((future, {"exception": BudgetExceeded(msg, parameter=where, setting=setting,
+                                                                            budget_s=task.budget_s)}))
             else:
                 self.stats["lost"] += 1
-                _resolve(future, exception=WorkerLost(f"the {self.name} worker running {task.label or 'a task'} died "
-                                                      f"(exit code {worker.process.exitcode})"))
+                self._outcomes.append((future, {"exception": WorkerLost(
+                    f"the {self.name} worker running {task.label or 'a task'} died (exit code {worker.process.exitcode})")}))
             return
         self.stats["done"] += 1
         if outcome[0] == "ok":
-            _resolve(future, result=outcome[1])
+            self._outcomes.append((future, {"result": outcome[1]}))
         else:
             exc, parameter = outcome[1], outcome[2]
             if parameter is not None and getattr(exc, "parameter", None) is None:
                 exc.parameter = parameter  # IdsiceError's keyword does not survive pickling
-            _resolve(future, exception=exc)
+            self._outcomes.append((future, {"exception": exc}))
 
     def _kill(self, worker: _Worker, why: str) -> None:
         if worker.killed_for is None:
@@ -367,13 +371,22 @@ class WorkerPool:
             except (OSError, ValueError):
                 pass
 
+    def _set_outcomes(self) -> None:
+        """Set the outcomes decided under the lock, now that it is released."""
+        with self._lock:
+            outcomes, self._outcomes = self._outcomes, []
+        for future, outcome in outcomes:
+            _resolve(future, **outcome)
+
     def _loop(self) -> None:
         while True:
+            self._set_outcomes()
             with self._lock:
                 if self._closed:
                     return
                 self._dispatch()
                 busy = [w for w in self._workers if w.task is not None]
+            self._set_outcomes()
             objects = [self._wake_r, *(w.conn for w in busy), *(w.process.sentinel for w in busy)]
             ready = set(wait_for_ready(objects, timeout=POLL_S if busy else None))
             if self._wake_r in ready:

@@ -155,19 +155,21 @@ class ResultCache:
             if (hit := self._recall(part, key)) is not None:
                 return hit
             entry = self._inflight.get(item)
-            if entry is None:
-                future = submit()
-                entry = self._inflight[item] = [future, 0]
-
-                def landed(f, entry=entry):
-                    with self._lock:
-                        if self._inflight.get(item) is entry:
-                            del self._inflight[item]
-                    if not f.cancelled() and f.exception() is None:
-                        self._remember(part, key, f.result())
-
-                future.add_done_callback(landed)
+            first = entry is None
+            if first:
+                entry = self._inflight[item] = [submit(), 0]
             entry[1] += 1
+        if first:
+            # Outside the lock: a future that is already done runs its callback here, at once,
+            # and the callback takes the lock (it is not reentrant: the server froze).
+            def landed(f, entry=entry):
+                with self._lock:
+                    if self._inflight.get(item) is entry:
+                        del self._inflight[item]
+                if not f.cancelled() and f.exception() is None:
+                    self._remember(part, key, f.result())
+
+            entry[0].add_done_callback(landed)
         try:
             if request is None:
                 import asyncio

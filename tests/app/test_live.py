@@ -62,3 +62,29 @@ def test_a_flood_of_slider_results_does_not_push_a_costly_part_out_of_the_cache(
     assert computed.count(("authority_curve", "baseline")) == 1 and len(computed) == 201
     # each part stays bounded: the 8 newest slider results are kept, older ones are computed again
     assert [cache.get("linear_attitude", f"q={q}", lambda: {})[1] for q in (192, 199, 191)] == [True, True, False]
+
+
+def test_a_refine_whose_result_is_ready_before_its_callback_is_registered_does_not_freeze_the_server():
+    """get_async with a future that is already done when it registers its callback (a worker
+    that answered before the event loop's thread got the interpreter lock back): the callback
+    runs at once and takes the cache's lock. Under the lock, as before 2026-12-18, the loop's
+    thread waited for itself: the 20-user load test froze in about a quarter of its runs."""
+    import asyncio
+    import threading
+    from concurrent.futures import Future
+
+    cache = ResultCache()
+
+    def done_already():
+        future = Future()
+        future.set_result({"reentry_s": 8000.0})
+        return future
+
+    answers = []
+    thread = threading.Thread(target=lambda: answers.append(asyncio.run(cache.get_async("deorbit", "k", done_already))),
+                              daemon=True)
+    thread.start()
+    thread.join(10)
+    assert not thread.is_alive(), "get_async deadlocked on its own lock"
+    assert answers == [({"reentry_s": 8000.0}, False)]
+    assert cache.get("deorbit", "k", lambda: None) == ({"reentry_s": 8000.0}, True)  # remembered by the callback
