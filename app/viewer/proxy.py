@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
+import socket
 import threading
 from collections import OrderedDict
 from urllib.parse import urlsplit
@@ -50,6 +52,8 @@ LINGER_S = 2.0
 #: a message up to viser's own 50 MB limit, so that its sender reads the close frame (a
 #: blocking sender reads nothing until its send is done). Past it the connection is reset.
 LINGER_BYTES = 64 << 20
+#: Bytes read at a time from a closed connection's remaining input.
+DROP_READ_BYTES = 1 << 20
 
 
 def _close_frame(code: int, reason: str) -> bytes:
@@ -98,13 +102,32 @@ class _Relay:
                     await self.writer.drain()
                 if self.writer.can_write_eof():
                     self.writer.write_eof()
-                dropped = 0
-                while dropped < LINGER_BYTES and (chunk := await self.reader.read(CHUNK)):
-                    dropped += len(chunk)
+                await self._drop_input()
         except (OSError, TimeoutError, ConnectionError, asyncio.IncompleteReadError):
             pass
         finally:
             self.writer.transport.abort()
+
+    async def _drop_input(self) -> None:
+        """Read and drop what the client still sends, LINGER_BYTES at most: from a duplicate
+        of the socket into one scratch buffer, the interpreter lock released in each recv,
+        not through the StreamReader, whose copies cost the server 87 ms of interpreter time
+        per 49 MiB message (5 a second took a third of a core from the API's event loop)."""
+        transport = self.writer.transport
+        sock = transport.get_extra_info("socket")
+        if sock is None:
+            return
+        transport.pause_reading()  # the transport no longer reads: the duplicate does
+        dropped = len(getattr(self.reader, "_buffer", b""))
+        scratch = bytearray(DROP_READ_BYTES)
+        loop = asyncio.get_running_loop()
+        with socket.socket(fileno=os.dup(sock.fileno())) as duplicate:
+            duplicate.setblocking(False)
+            while dropped < LINGER_BYTES:
+                got = await loop.sock_recv_into(duplicate, scratch)
+                if not got:
+                    return
+                dropped += got
 
     async def client_to_viser(self) -> None:
         limit = self.guard.max_message_bytes

@@ -115,6 +115,51 @@ def test_a_49_mib_message_closes_the_connection_without_memory_growth(server):
         ws.ping().wait(30)
 
 
+def test_a_closed_connection_reads_at_most_linger_bytes_of_what_follows_then_resets(server):
+    """A frame announcing 200 MiB is refused at its header; what the client sends after it is
+    read and dropped up to LINGER_BYTES (so that a blocking sender can finish and read its close
+    frame), then the connection is reset: an endless sender is not read for ever. A raw socket,
+    so that no client library closes it first."""
+    import threading
+
+    from app.viewer.proxy import LINGER_BYTES
+
+    _full_bucket()
+    port = server["viewer_port"]
+    sock = socket.create_connection(("127.0.0.1", port), timeout=30)
+    try:
+        head = "".join(f"{k}: {v}\r\n" for k, v in _upgrade_headers(port).items())
+        sock.sendall(f"GET /session/tab-flood001 HTTP/1.1\r\n{head}\r\n".encode())
+        answer = b""
+        while b"\r\n\r\n" not in answer:
+            answer += sock.recv(4096)
+        assert answer.startswith(b"HTTP/1.1 101")
+        received = bytearray(answer.split(b"\r\n\r\n", 1)[1])
+
+        def read() -> None:  # viser's messages, then the close frame, then the end
+            try:
+                while chunk := sock.recv(1 << 16):
+                    received.extend(chunk)
+            except OSError:
+                pass
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        chunk, sent = b"\0" * (1 << 20), 0
+        with pytest.raises(OSError):  # reset (or a broken pipe) once the server stops reading
+            sock.sendall(bytes([0x82, 0x80 | 127]) + (200 << 20).to_bytes(8, "big") + b"\0\0\0\0")
+            while sent < 200 << 20:
+                sock.sendall(chunk)
+                sent += len(chunk)
+        reader.join(10)
+    finally:
+        sock.close()
+    close_at = received.rfind(bytes([0x88]))
+    assert close_at >= 0 and int.from_bytes(received[close_at + 2:close_at + 4], "big") == 1009
+    # the loopback socket buffers hold a few MiB beyond what the server read
+    assert LINGER_BYTES - (1 << 20) <= sent <= LINGER_BYTES + (16 << 20), sent / 2**20
+
+
 def _full_bucket():
     time.sleep(2.2)  # the bucket refills at RATE a second up to 2 x RATE: full after 2 s
 
