@@ -186,7 +186,17 @@ ATTACKS = {"deorbit": attack_deorbit, "keys": attack_keys, "study": attack_study
 
 def _attacker(url: str, names: list[str], nice: int, stop_event, results) -> None:
     """The attacks ``names``, each from its own thread, in a process of their own (as attackers
-    are: their threads must not share the honest users' interpreter lock), until ``stop_event``."""
+    are: their threads must not share the honest users' interpreter lock), until ``stop_event``.
+
+    The process starts a session of its own, as a program started by another user or from
+    another terminal does: with the kernel's autogroup scheduling it then shares the CPU with
+    the server and with the honest users' process as a peer. In the bench's session its
+    threads took the honest users' own share of the CPU, and their measured latencies grew
+    with the attacker's load, whatever the server did."""
+    try:
+        os.setsid()
+    except OSError:  # already a session leader
+        pass
     if nice:
         os.nice(nice)
     stop, counts = threading.Event(), {k: 0 for k in names}

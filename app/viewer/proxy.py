@@ -16,8 +16,8 @@ request head (at most MAX_HEAD_BYTES, within ``header_timeout_s``), then:
   connections are closed. Payloads are streamed through in pieces of at most 64 kB, so no
   message is held in memory whole.
 - **Connection rate**: at most ``max_upgrades_per_s`` new websockets a second (a burst of
-  ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``
-  (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
+  ``upgrade_burst``); beyond, a 503 JSON with ``Retry-After: 1`` at ``["header", "upgrade"]``,
+  sent after REFUSED_DELAY_S (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
   second (an attacker reconnecting after each refused message) took /health's p95 to x3.7.
 - **Connection cap**: at most ``max_connections`` websockets at once; a new one closes the
   oldest (close frame 1008). Connections whose head is still to come count too, up to
@@ -46,6 +46,9 @@ MAX_HEAD_BYTES = 16 << 10
 #: Bytes relayed per read.
 CHUNK = 64 << 10
 CLOSE_TOO_BIG, CLOSE_POLICY, CLOSE_PROTOCOL = 1009, 1008, 1002
+#: How long a websocket refused for the rate waits for its 503, s (its Retry-After): a client
+#: that tries again at once is slowed to a try a second per connection, at no cost here.
+REFUSED_DELAY_S = 1.0
 #: How long a closed connection lingers for the client to read its close frame, s.
 LINGER_S = 2.0
 #: How much of a closed connection's remaining input is read and dropped, bytes: the rest of
@@ -351,6 +354,7 @@ class ViewerGuard:
             return
         if upgrade and not self._take_upgrade():
             self.stats["over_rate"] += 1
+            await asyncio.sleep(REFUSED_DELAY_S)  # a client that reconnects at once waits too
             writer.write(_response(503, "Service Unavailable", ["header", "upgrade"],
                                    f"too many new viewer connections: at most {self.max_upgrades_per_s:g} a second "
                                    "(IDSICE_VIEWER_MAX_UPGRADES_PER_S); the viewer tries again by itself", "viewer_busy",

@@ -30,6 +30,7 @@ import viser
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from app.viewer.proxy import REFUSED_DELAY_S
 from tests.browser.harness import REPO, free_port, stop_process, wait_http
 
 pytestmark = pytest.mark.slow
@@ -190,6 +191,7 @@ def test_new_viewer_connections_beyond_the_rate_get_a_503_and_the_viewer_port_go
     answers, start = [], time.monotonic()
     for i in range(40):
         with socket.create_connection(("127.0.0.1", port), timeout=30) as s:
+            sent_at = time.monotonic()
             s.sendall(f"GET /session/tab-rate{i:04d} HTTP/1.1\r\n{head}\r\n".encode())
             data = b""
             while b"\r\n\r\n" not in data:
@@ -201,10 +203,13 @@ def test_new_viewer_connections_beyond_the_rate_get_a_503_and_the_viewer_port_go
             if status == 503:
                 while chunk := s.recv(65536):
                     data += chunk
-            answers.append((status, data))
+            answers.append((status, data, time.monotonic() - sent_at))
     elapsed = time.monotonic() - start
-    accepted = sum(status == 101 for status, _ in answers)
-    refused = [data for status, data in answers if status == 503]
+    accepted = sum(status == 101 for status, _, _ in answers)
+    refused = [data for status, data, _ in answers if status == 503]
+    # a refused client waits for its answer (a client that retries at once is slowed); the
+    # bucket refills meanwhile
+    assert min(wait for status, _, wait in answers if status == 503) >= 0.9 * REFUSED_DELAY_S
     assert accepted + len(refused) == 40
     assert 2 * RATE <= accepted <= 2 * RATE + RATE * elapsed + 1, (accepted, elapsed)
     head_503, _, body = refused[0].partition(b"\r\n\r\n")
