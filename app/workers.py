@@ -426,9 +426,11 @@ class WorkerPool:
 
 # --- the two pools of the server ---------------------------------------------------------------
 #: Nice levels below the server of the refine workers (the slider's fast path gets the CPU
-#: first) and of the evaluation workers of the REST API.
+#: first) and of the evaluation workers of the REST API (below the refines: a program's
+#: many slow REST requests give way to the dashboard's; at +5, 42 slow de-orbits in flight
+#: took the live /update p95 to x4.5, at +10 x2.4). The study workers run at +15.
 REFINE_NICE = 10
-EVALUATE_NICE = 5
+EVALUATE_NICE = 12
 #: Refine worker processes: one per core, at most two.
 REFINE_WORKERS = max(1, min(2, os.cpu_count() or 1))
 #: Evaluation workers unless IDSICE_EVALUATE_WORKERS says otherwise: one per core, at most three.

@@ -59,6 +59,16 @@ LINGER_BYTES = 64 << 20
 DROP_READ_BYTES = 1 << 20
 
 
+def _new_event_loop() -> asyncio.AbstractEventLoop:
+    """uvloop's loop where it is installed (uvicorn picks it for the API too): its transports
+    accept, read and close connections in C, several times cheaper under a flood of them."""
+    try:
+        import uvloop
+    except ImportError:
+        return asyncio.new_event_loop()
+    return uvloop.new_event_loop()
+
+
 def _close_frame(code: int, reason: str) -> bytes:
     payload = code.to_bytes(2, "big") + reason.encode()[:120]
     return bytes([0x88, len(payload)]) + payload
@@ -247,7 +257,7 @@ class ViewerGuard:
         return self
 
     def _run(self) -> None:
-        loop = self._loop = asyncio.new_event_loop()
+        loop = self._loop = _new_event_loop()
         asyncio.set_event_loop(loop)  # this thread's loop: gather() below looks it up when nothing is pending
         try:
             self._server = loop.run_until_complete(asyncio.start_server(self._handle, self.host, self.requested_port,
