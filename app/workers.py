@@ -102,11 +102,9 @@ _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 def _worker_main(conn, nice: int) -> None:
     """A worker: run (function, args) messages until the pipe closes; answer each with
     ("ok", value) or ("error", exception, parameter)."""
-    if nice:
-        try:
-            os.nice(nice)
-        except OSError:
-            pass
+    from app.priority import lower_priority
+
+    lower_priority(nice)  # below the server, in a scheduling group of its own
     parent = os.getppid()
 
     def watch_parent() -> None:  # the forkserver ends with the server; so do its children

@@ -103,15 +103,14 @@ def _windowed(submit, chunks, window: int, cancel: threading.Event | None, wait_
 
 
 def init_worker(nice: int, parent_pid: int) -> None:
-    """Pool-worker initializer: run ``nice`` levels below the parent (where the OS allows), and
+    """Pool-worker initializer: run ``nice`` levels below the parent (where the OS allows, in a
+    scheduling group of its own: :func:`app.priority.lower_priority`), and
     exit once the parent ``parent_pid`` is gone: an idle worker of a killed server (or of one
     that uvicorn ends by re-raising SIGTERM, which skips the exit handlers) would otherwise wait
     for work forever. Also used by :class:`app.workers.RefineWorker`."""
-    if nice:
-        try:
-            os.nice(nice)
-        except (AttributeError, OSError):
-            pass
+    from app.priority import lower_priority
+
+    lower_priority(nice)
 
     def watch_parent() -> None:
         while os.getppid() == parent_pid:
