@@ -171,8 +171,10 @@ def attack_refines(url, stop, counts):
     def one(days):
         with httpx.Client(base_url=url, timeout=300) as c:
             while not stop.is_set():
-                c.post(f"/live/sessions/{session}/refine", json={"seq": 1, "scenario": slow_scenario(days), "parts": ["deorbit"]})
+                r = c.post(f"/live/sessions/{session}/refine", json={"seq": 1, "scenario": slow_scenario(days), "parts": ["deorbit"]})
                 counts["refines"] += 1
+                what = "budget" if r.status_code == 200 and "budget" in str(r.json().get("errors")) else r.status_code
+                counts[f"refines {what}"] = counts.get(f"refines {what}", 0) + 1
 
     threads = [threading.Thread(target=one, args=(d,), daemon=True) for d in (59.0, 60.0)]
     for t in threads:
