@@ -56,7 +56,7 @@ def test_an_error_is_set_outside_the_pool_lock(pool):
 
 def test_a_task_past_its_budget_fails_outside_the_pool_lock(pool):
     from app.workers import BudgetExceeded
-    from tests.app.test_workers_tasks import spin
+    from tests.app.worker_tasks import spin
 
     future = pool.submit("tab-a", spin, 30.0, budget_s=0.3, label="deorbit")
     assert _callback_can_take_the_pool_lock(pool, future)

@@ -1,4 +1,4 @@
-"""Task functions for tests/app/test_workers.py, importable by the worker processes."""
+"""Task functions for tests/app/test_workers.py, importable by the worker processes (not a test module)."""
 
 import time
 
