@@ -124,8 +124,9 @@ class _Relay:
     async def _drop_input(self) -> None:
         """Read and drop what the client still sends, LINGER_BYTES at most: from a duplicate
         of the socket into one scratch buffer, the interpreter lock released in each recv,
-        not through the StreamReader, whose copies cost the server 87 ms of interpreter time
-        per 49 MiB message (5 a second took a third of a core from the API's event loop)."""
+        not through the StreamReader, whose copies cost the server 75 ms of CPU per 49 MiB
+        message against 21 ms now (bench/bench_viewer_guard.py; at the guard's 4 upgrades a
+        second, a third of a core taken from the API's event loop)."""
         transport = self.writer.transport
         sock = transport.get_extra_info("socket")
         if sock is None:
