@@ -784,7 +784,7 @@ def _part_percentiles(recorders: list[Recorder]) -> dict[str, list[float]]:
 
 
 def _children_summary(monitor: MemoryMonitor, before: dict, after: dict) -> list[dict]:
-    """Per role: how many processes, their peak RSS, the RSS of those alive before and after the
+    """Per role: how many processes, the most seen alive in one sample (``at_once``), their peak RSS, the RSS of those alive before and after the
     load, and the CPU seconds they used during it (those that ended during the load not counted)."""
     from app.jobs import STUDY_NICE
     from app.workers import EVALUATE_NICE, REFINE_NICE
@@ -811,4 +811,6 @@ def _children_summary(monitor: MemoryMonitor, before: dict, after: dict) -> list
             r["after_mb"] += after[pid][0]
     for r in roles.values():
         r["nice"] = sorted(r["nice"])
+        lives = [(e["first_t"], e["last_t"]) for e in monitor.children.values() if e["role"] == r["role"]]
+        r["at_once"] = max(sum(first <= t <= last for first, last in lives) for t, _ in lives)
     return list(roles.values())

@@ -62,6 +62,10 @@ def test_server_memory_grows_less_than_50_mb_under_load(report):
 @pytest.mark.slow
 def test_overlapping_refines_get_a_second_worker_and_studies_share_one_pool(report):
     roles = {r["role"]: r for r in report["children"]}
-    assert roles["refine worker"]["processes"] == REFINE_WORKERS
+    refine = roles["refine worker"]
+    # a second worker for overlapping refines; past LONG_TASK_CPU_S a task stops counting
+    # against the pool's size (a slow machine's refines do), and up to twice as many run
+    assert REFINE_WORKERS <= refine["at_once"] <= 2 * REFINE_WORKERS
+    assert refine["processes"] >= refine["at_once"]
     # one pool for every study of the run (a pool per study started two processes each time)
     assert roles["study worker"]["processes"] <= (os.cpu_count() or 1) < report["all_phases"]["study_results"]["n"]

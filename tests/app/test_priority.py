@@ -39,7 +39,8 @@ def test_a_lowered_process_is_niced_in_a_session_and_autogroup_of_its_own():
     assert nice == min(19, mine[0] + 4)
     assert sid == pid != mine[2]  # a session of its own
     if group is not None:
-        assert group.endswith(f"nice {nice}") and group.split()[0] != mine[3].split()[0]
+        # a process in the root group (a service's, CI's) reads an empty line: it has no autogroup
+        assert group.endswith(f"nice {nice}") and group.split()[0] != (mine[3] or "root").split()[0]
 
 
 def test_nice_zero_changes_nothing():
