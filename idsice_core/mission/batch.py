@@ -247,21 +247,26 @@ def batch_integrator_settings():
     return replace(DEFAULT_SETTINGS, **{k: v for k, v in BATCH_SETTINGS_OVERRIDES.items() if k in known})
 
 
-#: Step control of the batched de-orbit. Single evaluation uses 8 Gauss-Legendre nodes and
-#: about 12 long steps per Table 3 re-entry; with many cases per NRLMSIS call the cost is
-#: set by the horizontal NRLMSIS evaluations (~10 us per node, one per node and step) and
-#: the fixed-point sweeps, and 3 nodes on shorter steps cost 2.2x less: re-entry times
-#: within 2.5e-4 of single evaluation over Table 3-like cases (mass 1.5-2.5 kg, area
-#: 48-80 m^2, perigee 300-360 km, F10.7 70-250), and within 1.4e-3 over a wide sample
-#: (A/m 0.2-400 m^2/kg, perigee 250-450 km, apogee to 800 km, any inclination, re-entries
-#: up to two days); bench/bench_batch.py --wide.
+#: Step control of the batched de-orbit. Single evaluation uses 12 Gauss-Legendre nodes on
+#: half-revolution steps; with many cases per NRLMSIS call the cost is set by the horizontal
+#: NRLMSIS evaluations (~15 us per node and step; the altitudes of one point cost ~1 us
+#: more each, NRLMSIS keeps its horizontal terms) and the per-step numpy work, so the batch
+#: takes 4 nodes on steps of at most 1/6 revolution, two scale heights crossed (one below
+#: 300 km, where the spiral steepens and the scale height shrinks), a quarter of the drag
+#: time, and the stencil's altitudes only at each step's last node. Re-entry times within
+#: 6e-5 of a converged reference (6 nodes, limits 2-4x tighter) over 300 Table 3-like
+#: cases with constant indices and 300 with CelesTrak's of 2000-2024, in 25-33 % fewer
+#: steps than 3 nodes on 1/8 revolution (max 3.7e-4); bench/bench_sweep.py, bench/bench_batch.py --wide.
 BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {
-    "nodes": 3,
-    "steps_per_revolution": 8.0,
+    "nodes": 4,
+    "steps_per_revolution": 6.0,
     "drag_step_fraction": 0.25,
-    "scale_height_step_fraction": 1.0,
+    "scale_height_step_fraction": 2.0,
+    "plunge_alt_m": 300e3,
+    "plunge_scale_height_step_fraction": 1.0,
     "iteration_rtol": 1e-10,
     "density_refresh_m": 20e3,
+    "density_stencil_nodes": "last",
 }
 
 

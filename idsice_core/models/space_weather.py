@@ -461,4 +461,11 @@ def load_space_weather(path: str | os.PathLike | None = None) -> CelesTrakTable:
     if info.st_size > MAX_FILE_BYTES:
         raise SpaceWeatherError(f"space-weather file {str(target)!r} is larger than {MAX_FILE_BYTES // 2**20} MiB",
                                 parameter="space_weather_file")
-    return _load(str(target.resolve()), info.st_size, info.st_mtime_ns)
+    return _load(_resolved(str(target), info.st_dev, info.st_ino), info.st_size, info.st_mtime_ns)
+
+
+@lru_cache(maxsize=64)
+def _resolved(path: str, device: int, inode: int) -> str:
+    """``path`` made absolute with its links resolved, once per file it leads to (a batch asks
+    for the same file once per case, and resolving walks every component of the path)."""
+    return str(Path(path).resolve())

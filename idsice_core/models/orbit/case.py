@@ -44,9 +44,15 @@ class IntegratorSettings:
 
     nodes: Gauss-Legendre nodes per step (order 2 nodes). steps_per_revolution: the
     longest step is the osculating period over this. drag_step_fraction: the step is at
-    most this times v/|a_drag|. scale_height_step_fraction: at most this times H/|dh/dt|.
+    most this times v/|a_drag|. scale_height_step_fraction: at most this times H/|dh/dt|;
+    plunge_scale_height_step_fraction: the same below plunge_alt_m (0: nowhere), where a
+    decaying orbit spirals in and the scale height shrinks with the altitude (NRLMSIS: ~45 km
+    at 300 km, ~25 km at 150 km), so that a step sized by the H where it starts would cross
+    several of the H further down.
     iteration_rtol: fixed-point convergence, relative to the radius. max_iterations:
     before a step is halved. density_stencil_m: altitude offset of the NRLMSIS stencil.
+    density_stencil_nodes: which nodes of a step get the stencil's offsets, "all" or only the
+    "last" (the others take its vertical slope: 2 NRLMSIS points per step instead of 2 per node).
     density_refresh_m: horizontal distance after which the density is re-evaluated.
     min_step_s: smallest step before the case is declared failed.
     max_steps: accepted steps per case before it is declared failed (a work budget: an
@@ -59,9 +65,12 @@ class IntegratorSettings:
     steps_per_revolution: float = 2.0
     drag_step_fraction: float = 0.5
     scale_height_step_fraction: float = 2.0
+    plunge_alt_m: float = 0.0
+    plunge_scale_height_step_fraction: float = 1.0
     iteration_rtol: float = 1e-10
     max_iterations: int = 30
     density_stencil_m: float = 1000.0
+    density_stencil_nodes: str = "all"
     density_refresh_m: float = 1000.0
     min_step_s: float = 1e-3
     max_steps: int = 10_000
@@ -73,10 +82,16 @@ class IntegratorSettings:
         check_range("steps_per_revolution", self.steps_per_revolution, 1.0, 1e4, error=OrbitError)
         check_range("drag_step_fraction", self.drag_step_fraction, 0.0, 1.0, low_inclusive=False, error=OrbitError)
         check_range("scale_height_step_fraction", self.scale_height_step_fraction, 0.0, 4.0, low_inclusive=False, error=OrbitError)
+        check_range("plunge_alt_m", self.plunge_alt_m, 0.0, 2000e3, unit="m", error=OrbitError)
+        check_range("plunge_scale_height_step_fraction", self.plunge_scale_height_step_fraction, 0.0, 4.0, low_inclusive=False,
+                    error=OrbitError)
         check_range("iteration_rtol", self.iteration_rtol, 1e-15, 1e-6, error=OrbitError)
         if not isinstance(self.max_iterations, (int, np.integer)) or not 2 <= self.max_iterations <= 1000:
             raise OrbitError(f"max_iterations must be an integer in [2, 1000], got {self.max_iterations!r}", parameter="max_iterations")
         check_range("density_stencil_m", self.density_stencil_m, 1.0, 20e3, unit="m", error=OrbitError)
+        if self.density_stencil_nodes not in ("all", "last"):
+            raise OrbitError(f'density_stencil_nodes must be "all" or "last", got {self.density_stencil_nodes!r}',
+                             parameter="density_stencil_nodes")
         check_range("density_refresh_m", self.density_refresh_m, 0.0, 100e3, unit="m", error=OrbitError)
         check_range("min_step_s", self.min_step_s, 1e-9, 10.0, unit="s", error=OrbitError)
         if not isinstance(self.max_steps, (int, np.integer)) or not 1 <= self.max_steps <= 10_000_000:
@@ -89,7 +104,8 @@ class IntegratorSettings:
         """The same settings with every step limit divided by ``factor`` (convergence studies)."""
         return replace(self, steps_per_revolution=self.steps_per_revolution * factor,
                        drag_step_fraction=self.drag_step_fraction / factor,
-                       scale_height_step_fraction=self.scale_height_step_fraction / factor)
+                       scale_height_step_fraction=self.scale_height_step_fraction / factor,
+                       plunge_scale_height_step_fraction=self.plunge_scale_height_step_fraction / factor)
 
 
 DEFAULT_SETTINGS = IntegratorSettings()

@@ -33,10 +33,15 @@ class _Collocation:
 
     def lagrange(self, x: np.ndarray) -> np.ndarray:
         """Lagrange basis of the nodes at points ``x`` (...,): shape (..., s)."""
-        diff = np.asarray(x, float)[..., None] - self.c
-        out = np.empty(diff.shape)
+        x = np.asarray(x, float)
+        diffs = [x - cm for cm in self.c]
+        out = np.empty(x.shape + (self.c.size,))
         for j in range(self.c.size):
-            out[..., j] = np.prod(np.delete(diff, j, axis=-1), axis=-1) / self.weights[j]
+            product = None
+            for m, d in enumerate(diffs):
+                if m != j:
+                    product = d if product is None else product * d
+            out[..., j] = product / self.weights[j]
         return out
 
     def integrals(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,14 +104,22 @@ def _dense_state(col: _Collocation, r0, v0, h, big_f, theta):
     return r, v
 
 
+@lru_cache(maxsize=16)
+def _grid_integrals(s: int, n_grid: int) -> np.ndarray:
+    """W2 of :meth:`_Collocation.integrals` of ``s`` nodes at n_grid + 1 evenly spaced
+    fractions of a step."""
+    w2 = _collocation(s).integrals(np.linspace(0.0, 1.0, n_grid + 1))[1]
+    w2.setflags(write=False)
+    return w2
+
+
 def _first_crossing(col: _Collocation, r0, v0, h, big_f, end_alt, n_grid: int = 32, n_bisect: int = 16):
     """Fraction of the step where the geodetic altitude first reaches ``end_alt`` (k,)."""
-    k = r0.shape[0]
     grid = np.linspace(0.0, 1.0, n_grid + 1)
-    theta = np.broadcast_to(grid, (k, n_grid + 1)).reshape(-1)
-    rep = np.repeat(np.arange(k), n_grid + 1)
-    pos, _ = _dense_state(col, r0[rep], v0[rep], h[rep], big_f[rep], theta)
-    alt = geodetic_from_cylindrical(np.hypot(pos[:, 0], pos[:, 1]), pos[:, 2])[1].reshape(k, n_grid + 1)
+    w2 = _grid_integrals(col.c.size, n_grid)  # (g, s): the same for every step
+    pos = (r0[:, None, :] + (h[:, None] * grid)[..., None] * v0[:, None, :]
+           + (h * h)[:, None, None] * np.einsum("gj,kjc->kgc", w2, big_f))
+    alt = geodetic_from_cylindrical(np.hypot(pos[..., 0], pos[..., 1]), pos[..., 2])[1]
     below = alt <= end_alt[:, None]
     below[:, -1] = True  # the crossing is within the step
     first = np.argmax(below, axis=1)
@@ -140,15 +153,23 @@ class _Nodes:
         self.velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
         self.newton: np.ndarray | None = None
 
-    def update(self, residual: np.ndarray) -> np.ndarray:
-        """One simplified-Newton iteration on the residual a(R, V) - F (m, s, 3), m/s^2;
-        returns the largest move of a node's position, m (m,)."""
-        m, s = self.big_f.shape[:2]
-        delta = (self.newton @ residual.reshape(m, -1, 1)).reshape(m, s, 3)
-        self.big_f = self.big_f + delta
-        step_change = self.h2 * (self.col.abar @ delta)
-        self.positions = self.positions + step_change
-        self.velocities = self.velocities + self.h[:, None, None] * (self.col.a @ delta)
+    def update(self, residual: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
+        """One simplified-Newton iteration on the residual a(R, V) - F (k, s, 3), m/s^2, of the
+        steps ``idx`` (k,) (None: all m); returns the largest move of each one's nodes, m (k,)."""
+        if idx is None:
+            m, s = self.big_f.shape[:2]
+            delta = (self.newton @ residual.reshape(m, -1, 1)).reshape(m, s, 3)
+            self.big_f = self.big_f + delta
+            step_change = self.h2 * (self.col.abar @ delta)
+            self.positions = self.positions + step_change
+            self.velocities = self.velocities + self.h[:, None, None] * (self.col.a @ delta)
+            return np.max(np.abs(step_change), axis=(1, 2))
+        k, s = idx.size, self.big_f.shape[1]
+        delta = (self.newton[idx] @ residual.reshape(k, -1, 1)).reshape(k, s, 3)
+        self.big_f[idx] += delta
+        step_change = self.h2[idx] * (self.col.abar @ delta)
+        self.positions[idx] += step_change
+        self.velocities[idx] += self.h[idx][:, None, None] * (self.col.a @ delta)
         return np.max(np.abs(step_change), axis=(1, 2))
 
     def reset(self, where: np.ndarray, v0: np.ndarray) -> None:

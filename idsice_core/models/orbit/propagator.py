@@ -112,7 +112,7 @@ class _Group:
         self.bc = np.array([c.ballistic_coefficient_m2_kg if c.include_drag else 0.0 for c in cases])  # m^2/kg
         self.end_alt = np.array([float(c.end_alt_m) for c in cases])
         self.t_max = np.array([float(c.max_duration_s) for c in cases])
-        self.density = TrackDensity.for_cases(cases, settings.density_stencil_m)
+        self.density = TrackDensity.for_cases(cases, settings.density_stencil_m, settings.density_stencil_nodes)
         self.active = np.ones(n, bool)
         self.status = np.array(["running"] * n, dtype=object)
         self.reentry = np.full(n, np.nan)
@@ -209,18 +209,19 @@ class _Group:
 
     def _step_size(self, act, v0, t0, speed2, period) -> np.ndarray:
         """Step, s: the smallest of a fraction of the osculating ``period`` (s), of the drag
-        time v/|a_drag| and of the time H/|dh/dt| to cross a scale height, the cap left by
-        rejected steps, and the time left."""
+        time v/|a_drag| and of the time H/|dh/dt| to cross a scale height (a smaller fraction
+        below ``plunge_alt_m``), the cap left by rejected steps, and the time left."""
         settings = self.settings
         speed = np.sqrt(speed2)
         a_drag = 0.5 * self.rho_last[act] * self.bc[act] * speed2
         hdot = np.abs(np.sum(self.up_last[act] * v0, axis=1))
+        fraction = np.where(self.alt_last[act] < settings.plunge_alt_m, settings.plunge_scale_height_step_fraction,
+                            settings.scale_height_step_fraction)
         with np.errstate(divide="ignore", over="ignore"):  # no drag: those limits are infinite
             return np.minimum.reduce([
                 period / settings.steps_per_revolution,
                 settings.drag_step_fraction * speed / np.maximum(a_drag, 1e-300),
-                np.where(self.bc[act] > 0.0,
-                         settings.scale_height_step_fraction * self.scale_height[act] / np.maximum(hdot, 1e-300), np.inf),
+                np.where(self.bc[act] > 0.0, fraction * self.scale_height[act] / np.maximum(hdot, 1e-300), np.inf),
                 self.h_cap[act],
                 self.t_max[act] - t0,
             ])
@@ -291,12 +292,18 @@ class _Group:
                                        np.broadcast_to(self.scale_height[act][:, None], (act.size, self.col.c.size)),
                                        step.bc[:, None], self.corotating)
         ok = np.ones(act.size, bool)
+        todo = None  # the steps still iterating (None: all); each stops once its nodes settle
         for _ in range(settings.max_iterations):
-            change = nodes.update(gravity_acceleration(nodes.positions, self.include_j2) + drag_guess - nodes.big_f)
-            radii = np.linalg.norm(nodes.positions, axis=-1)
-            ok &= (np.isfinite(radii) & (radii > 0.5 * step.rn[:, None]) & (radii < 2.0 * step.rn[:, None])).all(axis=1)
-            if (~ok | (change <= PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m)).all():
+            sel = slice(None) if todo is None else todo
+            change = nodes.update(gravity_acceleration(nodes.positions[sel], self.include_j2) + drag_guess[sel] - nodes.big_f[sel],
+                                  todo)
+            radii = np.linalg.norm(nodes.positions[sel], axis=-1)
+            rn = step.rn[sel][:, None]
+            ok[sel] &= (np.isfinite(radii) & (radii > 0.5 * rn) & (radii < 2.0 * rn)).all(axis=1)
+            going = ok[sel] & (change > PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m)
+            if not going.any():
                 break
+            todo = (np.arange(act.size) if todo is None else todo)[going]
         if not ok.all():
             nodes.reset(~ok, step.v0)
         return nodes, ok
@@ -313,44 +320,59 @@ class _Group:
         stencil = (self._air(step.act, nodes.positions, nodes.t) if drag_on.any()
                    else self.density.vacuum(nodes.positions))
         self._refresh_newton(step, nodes, stencil)
-        converged = np.zeros(step.act.size, bool)
+        m = step.act.size
+        converged = np.zeros(m, bool)
+        alt = np.empty(nodes.t.shape)
+        live = ok & drag_on
+        todo = None  # the steps still iterating (None: all): a converged step stops, whatever the others do
         for _ in range(settings.max_iterations):
-            rho, alt = self._density_at_nodes(step, nodes, stencil, ok & drag_on)
-            drag = _drag_force(nodes.positions, nodes.velocities, rho, step.bc[:, None], self.corotating)
-            change = nodes.update(gravity_acceleration(nodes.positions, self.include_j2) + drag - nodes.big_f)
-            ok &= np.isfinite(change) & (change < DIVERGENCE_FRACTION * step.rn)
-            converged = ok & (change <= settings.iteration_rtol * step.rn)
-            if (converged | ~ok).all():
+            sel = slice(None) if todo is None else todo
+            positions, velocities = nodes.positions[sel], nodes.velocities[sel]
+            rho, alt[sel] = self._density_at_nodes(step, nodes, stencil, live, todo)
+            drag = _drag_force(positions, velocities, rho, step.bc[sel][:, None], self.corotating)
+            change = nodes.update(gravity_acceleration(positions, self.include_j2) + drag - nodes.big_f[sel], todo)
+            rn = step.rn[sel]
+            ok[sel] &= np.isfinite(change) & (change < DIVERGENCE_FRACTION * rn)
+            converged[sel] = ok[sel] & (change <= settings.iteration_rtol * rn)
+            going = ok[sel] & ~converged[sel]
+            if not going.any():
                 break
+            todo = (np.arange(m) if todo is None else todo)[going]
         return stencil, alt, converged
 
     def _refresh_newton(self, step: _Step, nodes: _Nodes, stencil) -> None:
-        """Rebuilds the Newton matrix with the evaluated drag if the drag's terms in it
-        (h^2 |a_drag| / H + 2 h |a_drag| / v) exceed NEWTON_DRAG_SHARE for some case."""
+        """Rebuilds the Newton matrix with the evaluated drag for the cases where the drag's
+        terms in it (h^2 |a_drag| / H + 2 h |a_drag| / v) exceed NEWTON_DRAG_SHARE (each case
+        on its own: its iterates do not depend on the rest of the batch)."""
         h = step.h
         rho = self.density.interpolate(stencil, nodes.positions)[0]
         drag = _drag_force(nodes.positions, nodes.velocities, rho, step.bc[:, None], self.corotating)
         scale = self.density.scale_height(stencil)
-        drag_size = np.max(np.linalg.norm(drag, axis=-1) / scale, axis=1) * h * h + 2.0 * np.max(
-            np.linalg.norm(drag, axis=-1), axis=1) * h / np.sqrt(step.speed2)
-        if (drag_size > NEWTON_DRAG_SHARE).any():
-            nodes.newton = _newton_inverse(self.col, h, nodes.positions, nodes.velocities, rho, drag, stencil[1], scale,
-                                           step.bc[:, None], self.corotating)
+        drag_norm = np.linalg.norm(drag, axis=-1)
+        drag_size = np.max(drag_norm / scale, axis=1) * h * h + 2.0 * np.max(drag_norm, axis=1) * h / np.sqrt(step.speed2)
+        g = np.flatnonzero(drag_size > NEWTON_DRAG_SHARE)
+        if g.size:
+            nodes.newton[g] = _newton_inverse(self.col, h[g], nodes.positions[g], nodes.velocities[g], rho[g], drag[g],
+                                              stencil[1][g], scale[g], step.bc[g, None], self.corotating)
 
-    def _density_at_nodes(self, step: _Step, nodes: _Nodes, stencil, live):
-        """Density (kg/m^3) and geodetic altitude (m) at the nodes, each (m, s), from the
-        stencil. For the ``live`` cases a node more than ``density_refresh_m`` horizontally,
-        or twice the stencil vertically, from where its density was evaluated gets a fresh
-        NRLMSIS stencil (written into ``stencil``)."""
+    def _density_at_nodes(self, step: _Step, nodes: _Nodes, stencil, live, todo=None):
+        """Density (kg/m^3) and geodetic altitude (m) at the nodes of the steps ``todo`` (k,)
+        (None: all m), each (k, s), from the stencil. For the ``live`` steps (m,) a node more
+        than ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
+        density was evaluated gets a fresh NRLMSIS stencil (written into ``stencil``)."""
         settings = self.settings
-        rho, alt, horizontal, vertical = self.density.interpolate(stencil, nodes.positions)
-        stale = live & ((horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m)).any(axis=1)
+        mine = stencil if todo is None else tuple(x[todo] for x in stencil)
+        positions = nodes.positions if todo is None else nodes.positions[todo]
+        rho, alt, horizontal, vertical = self.density.interpolate(mine, positions)
+        stale = (live if todo is None else live[todo]) & (
+            (horizontal > settings.density_refresh_m) | (vertical > 2.0 * settings.density_stencil_m)).any(axis=1)
         if stale.any():
             g = np.flatnonzero(stale)
-            fresh = self._air(step.act[g], nodes.positions[g], nodes.t[g])
+            steps = g if todo is None else todo[g]
+            fresh = self._air(step.act[steps], positions[g], nodes.t[steps])
             for part, new in zip(stencil, fresh):
-                part[g] = new
-            rho[g], alt[g] = self.density.interpolate(tuple(x[g] for x in stencil), nodes.positions[g])[:2]
+                part[steps] = new
+            rho[g], alt[g] = self.density.interpolate(fresh, positions[g])[:2]
         return rho, alt
 
     # --- the end of a step -------------------------------------------------------------------------

@@ -37,7 +37,8 @@ class TrackDensity:
     :meth:`interpolate` gives rho at nearby positions from it.
     """
 
-    def __init__(self, model: str, epochs_ns: np.ndarray, indices: CaseIndices, stencil_m: float = 1000.0) -> None:
+    def __init__(self, model: str, epochs_ns: np.ndarray, indices: CaseIndices, stencil_m: float = 1000.0,
+                 stencil_nodes: str = "all") -> None:
         if model not in ATMOSPHERES:
             raise OrbitError(f'atmosphere must be "nrlmsis2.1" or "exponential", got {model!r}', parameter="atmosphere")
         self.model = model
@@ -46,9 +47,10 @@ class TrackDensity:
         self.indices = indices
         self.stencil = float(stencil_m)
         self.offsets = np.array([-self.stencil, 0.0, self.stencil])
+        self.last_node_only = stencil_nodes == "last"
 
     @classmethod
-    def for_cases(cls, cases: Sequence, stencil_m: float = 1000.0) -> "TrackDensity":
+    def for_cases(cls, cases: Sequence, stencil_m: float = 1000.0, stencil_nodes: str = "all") -> "TrackDensity":
         """The density of the cases' atmosphere (all must share it), epochs and space weather.
 
         ``cases`` are :class:`~idsice_core.models.orbit.case.DeorbitCase` (not imported here:
@@ -58,16 +60,36 @@ class TrackDensity:
         if len(models) != 1:
             raise OrbitError("cases in one density batch must share the atmosphere model", parameter="atmosphere")
         epochs = np.array([c.epoch.astype(np.int64) for c in cases])
-        return cls(models.pop(), epochs, CaseIndices([c.space_weather for c in cases], epochs), stencil_m)
+        return cls(models.pop(), epochs, CaseIndices([c.space_weather for c in cases], epochs), stencil_m, stencil_nodes)
 
     def evaluate(self, cases: np.ndarray, r: np.ndarray, t: np.ndarray):
-        """Density stencil at ECI points ``r`` (k, p, 3) at times ``t`` (k, p) of ``cases`` (k,)."""
+        """Density stencil at ECI points ``r`` (k, p, 3) at times ``t`` (k, p) of ``cases`` (k,).
+
+        With ``stencil_nodes="last"`` only the last point of each case is evaluated at the
+        altitude offsets; the others are evaluated at their altitude and given its vertical
+        slope (a straight line in log(rho) through their value): p + 2 NRLMSIS points per case
+        instead of 3 p.
+        """
         rho_xy = np.hypot(r[..., 0], r[..., 1])
         lat, alt = geodetic_from_cylindrical(rho_xy, r[..., 2])
         right_ascension = np.arctan2(r[..., 1], r[..., 0])
         up = _geodetic_up(lat, right_ascension)
-        heights = alt[..., None] + self.offsets  # (k, p, 3)
-        return r.copy(), up, alt, self.log_density(cases, lat, right_ascension, t, heights)
+        p = r.shape[1]
+        if not self.last_node_only or p == 1:
+            heights = alt[..., None] + self.offsets  # (k, p, 3)
+            return r.copy(), up, alt, self.log_density(cases, lat, right_ascension, t, heights)
+
+        def with_last_twice(x):
+            return np.concatenate([x, x[:, -1:], x[:, -1:]], axis=1)  # (k, p + 2)
+
+        heights = np.concatenate([alt, alt[:, -1:] - self.stencil, alt[:, -1:] + self.stencil], axis=1)
+        flat = self.log_density(cases, with_last_twice(lat), with_last_twice(right_ascension), with_last_twice(t),
+                                heights[..., None])[..., 0]
+        centre, below, above = flat[:, :p], flat[:, p], flat[:, p + 1]
+        half_rise = 0.5 * (above - below)[:, None]  # the last point's slope times the offset
+        log_rho = np.stack([centre - half_rise, centre, centre + half_rise], axis=-1)
+        log_rho[:, -1, 0], log_rho[:, -1, 2] = below, above
+        return r.copy(), up, alt, log_rho
 
     def log_density(self, cases: np.ndarray, lat: np.ndarray, right_ascension: np.ndarray, t: np.ndarray,
                     heights: np.ndarray, span: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:

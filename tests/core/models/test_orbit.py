@@ -205,16 +205,21 @@ def test_solar_cycle_at_minimum_equals_constant_minimum_indices():
     assert at_max.reentry_s < 0.5 * with_cycle.reentry_s
 
 
-def test_batch_equals_single_runs():
+@pytest.mark.parametrize("batch_settings", [False, True], ids=["single settings", "batch settings"])
+def test_batch_equals_single_runs_exactly(batch_settings):
+    from idsice_core.mission.batch import batch_integrator_settings
+
+    settings = batch_integrator_settings() if batch_settings else orbit.DEFAULT_SETTINGS
     cases = [orbit.paper_table3_case(),
              orbit.paper_table3_case(area_m2=32.0, space_weather=SpaceWeather(200, 180, 15)),
+             orbit.paper_table3_case(mass_kg=40.0, space_weather=SpaceWeather(70, 70, 4)),  # re-enters much later
              DeorbitCase(_circular(350e3, 97.0), 2.0, 8.0, cd=2.0, atmosphere="exponential")]
-    batch = orbit.propagate_deorbit_batch(cases)
+    batch = orbit.propagate_deorbit_batch(cases, settings)
     for case, res in zip(cases, batch):
-        single = orbit.propagate_deorbit(case)
-        # each case keeps its own steps; the batch only iterates until all cases converge,
-        # which moves the result by less than the fixed-point tolerance (1e-10 of the radius)
-        assert res.reentry_s == pytest.approx(single.reentry_s, rel=1e-7)
+        single = orbit.propagate_deorbit(case, settings)
+        # each case keeps its own steps, iterates until it converges itself and gets its own
+        # Newton matrix: its numbers do not depend on the other cases of the batch
+        assert res.reentry_s == single.reentry_s
         assert res.n_steps == single.n_steps
 
 
@@ -263,6 +268,9 @@ def test_ballistic_properties_per_mode_match_the_flat_plate_closed_forms():
     (lambda: DeorbitCase(orbit.PAPER_TABLE3_ELEMENTS, 2.0, 64.0, atmosphere="jacchia"), "atmosphere"),
     (lambda: DeorbitCase(orbit.PAPER_TABLE3_ELEMENTS, 2.0, 64.0, max_duration_s=-1.0), "max_duration_s"),
     (lambda: orbit.reentry_spread(orbit.paper_table3_case(), f107_values=(-5.0, 150.0)), "f107_values"),
+    (lambda: orbit.IntegratorSettings(plunge_alt_m=-1.0), "plunge_alt_m"),
+    (lambda: orbit.IntegratorSettings(plunge_scale_height_step_fraction=0.0), "plunge_scale_height_step_fraction"),
+    (lambda: orbit.IntegratorSettings(density_stencil_nodes="middle"), "density_stencil_nodes"),
 ])
 def test_bad_input_names_the_field(build, field):
     with pytest.raises(OrbitError) as err:
@@ -303,3 +311,29 @@ def test_indices_outside_nrlmsis_range_fail_that_case_only():
         orbit.propagate_deorbit(broken)
     good, bad = orbit.propagate_deorbit_batch([orbit.paper_table3_case(), broken])
     assert good.reentered and bad.status == "failed" and "F10.7a = 400" in bad.message
+
+
+def test_the_last_node_stencil_keeps_every_centre_and_the_last_nodes_offsets():
+    from idsice_core.models.orbit.track_density import TrackDensity
+    from idsice_core.models.solar import CaseIndices
+
+    epochs = np.array([np.datetime64("2019-01-01T00:00:00", "ns").astype(np.int64)] * 2)
+    indices = CaseIndices([SpaceWeather(150.0, 150.0, 4.0), SpaceWeather(90.0, 100.0, 12.0)], epochs)
+    # 4 nodes over 1/6 revolution of two decaying orbits (330 -> 300 km, 420 -> 400 km)
+    angle = np.linspace(0.0, np.pi / 3.0, 4)
+    radius = R_EARTH + np.array([np.linspace(330e3, 300e3, 4), np.linspace(420e3, 400e3, 4)])
+    inclination = np.radians([51.6, 97.4])[:, None]
+    r = np.stack([radius * np.cos(angle), radius * np.sin(angle) * np.cos(inclination),
+                  radius * np.sin(angle) * np.sin(inclination)], axis=-1)
+    t = np.array([[0.0, 60.0, 120.0, 180.0], [10.0, 70.0, 130.0, 190.0]])
+    every = TrackDensity("nrlmsis2.1", epochs, indices, 1000.0, "all").evaluate(np.arange(2), r, t)
+    last = TrackDensity("nrlmsis2.1", epochs, indices, 1000.0, "last").evaluate(np.arange(2), r, t)
+    for a, b in zip(every[:3], last[:3]):
+        np.testing.assert_array_equal(a, b)  # reference points, verticals, altitudes
+    np.testing.assert_array_equal(every[3][:, :, 1], last[3][:, :, 1])  # NRLMSIS at every node
+    np.testing.assert_array_equal(every[3][:, -1], last[3][:, -1])  # and the last node's offsets
+    slope = (last[3][:, :, 2] - last[3][:, :, 0]) / 2.0  # each node's rise over the offset
+    np.testing.assert_allclose(slope, np.broadcast_to(slope[:, -1:], slope.shape), rtol=1e-12)
+    # the others' own slopes differ from the last node's by some per cent (H varies along a step)
+    own = (every[3][:, :, 2] - every[3][:, :, 0]) / 2.0
+    assert np.all(np.abs(own[:, :-1] / slope[:, :-1] - 1.0) < 0.25)
