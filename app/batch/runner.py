@@ -45,16 +45,18 @@ class JobDirectoryError(RuntimeError):
 
 
 def default_chunk_size(study: Study) -> int:
-    """Cases per chunk: about 8 chunks (progress, and work for every worker), at most 1000
+    """Cases per chunk: about 4 chunks (progress, and work for every worker), at most 2000
     per chunk (8 when a costly output is asked for).
 
-    Big chunks pay: the batched de-orbit does ~280 paper-like cases per CPU-second in chunks
-    of 100, ~430 in chunks of 500 and ~480 in chunks of 1000 (bench/bench_batch.py). The
-    size depends on the study alone: a chunk's cases are evaluated together, so the same
-    chunks on every backend give identical rows.
+    Big chunks pay: each integrator step of the batched de-orbit costs a few milliseconds
+    whatever the number of cases in it, and a chunk takes as many steps as its longest case.
+    For 2000 CelesTrak cases of bench/bench_sweep.py, chunks of 1000 and 2000 cost 0.86 and
+    0.77 of the CPU time of chunks of 500. A case's numbers do not depend on its chunk (each
+    case converges on its own), and the size depends on the study alone, so a resumed job
+    keeps its chunks.
     """
-    cap = 8 if any(is_costly(o) for o in study.outputs) else 1000
-    return max(1, min(cap, math.ceil(study.n_cases / 8)))
+    cap = 8 if any(is_costly(o) for o in study.outputs) else 2000
+    return max(1, min(cap, math.ceil(study.n_cases / 4)))
 
 
 @dataclass(frozen=True)
