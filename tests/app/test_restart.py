@@ -28,7 +28,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from app.batch import InProcessBackend, StudyJob
+from app.batch import InProcessBackend, StudyJob, default_chunk_size
 from idsice_core.mission.study import load_study
 from tests.app.crash_writer import random_scenario
 from tests.browser.harness import free_port, wait_http
@@ -37,7 +37,7 @@ REPO = Path(__file__).resolve().parents[2]
 N_SCENARIOS = 12
 SMALL = {"name": "restart: small", "axes": [{"path": "spacecraft.sail_scale", "range": {"start": 0.5, "stop": 2.0, "num": 16}}],
          "outputs": ["sizing.total_mass_kg", "sizing.sail_area_m2", "sizing.frame.min_moles"]}
-#: ~1 ms per case (NRLMSIS for Cd at each F10.7), 8 chunks of 250: killed after its first chunks.
+#: ~1 ms per case (NRLMSIS for Cd at each F10.7), 4 chunks of 500: killed after its first chunks.
 LARGE = {"name": "restart: running", "axes": [{"path": "environment.f107", "range": {"start": 70, "stop": 250, "num": 25}},
                                               {"path": "frame.gas_moles", "range": {"start": 1, "stop": 20, "num": 80}}],
          "outputs": ["sizing.total_mass_kg", "sizing.cd_face_on", "sizing.frame.min_moles"]}
@@ -129,10 +129,11 @@ def test_a_killed_server_restarts_with_every_scenario_and_study(tmp_path):
         raise
     chunks = studies_dir / large["id"] / "chunks"
     kept = {p.name: p.stat().st_mtime_ns for p in chunks.glob("c*.json")}
-    assert kept and len(kept) < 8
+    chunk_size = default_chunk_size(load_study(LARGE))
+    assert chunk_size == 500 and kept and len(kept) < 2000 // chunk_size
     # What a kill inside a write leaves behind (the server's tag: its pid, now dead).
     tag = f"p{dead_pid}s1"
-    leftovers = [store_dir / f".tmp-{next(iter(posted))}.json-{tag}-crash123", chunks / f".tmp-c0000007.json-{tag}-crash456"]
+    leftovers = [store_dir / f".tmp-{next(iter(posted))}.json-{tag}-crash123", chunks / f".tmp-c0000003.json-{tag}-crash456"]
     for path in leftovers:
         path.write_bytes(b'{"rows": [{"case": 35')
 
@@ -155,7 +156,7 @@ def test_a_killed_server_restarts_with_every_scenario_and_study(tmp_path):
         status = http.get(url).json()
         assert status["state"] == "interrupted" and "server stopped" in status["error"]
         assert listed[large["id"]]["state"] == "interrupted"
-        assert status["n_done"] == 250 * len(kept) >= running["n_done"]
+        assert status["n_done"] == chunk_size * len(kept) >= running["n_done"]
         partial = _rows(http, large["id"])
         assert [row[0] for row in partial] == list(range(status["n_done"]))
         assert not any(p.exists() for p in leftovers) and not list(tmp_path.rglob(".tmp-*"))  # swept at open

@@ -3,7 +3,7 @@ while 50 one-case studies waited behind it. The jobs' scheduler (app.jobs.StudyJ
 interleaves the chunks of every admitted job round robin on the shared backend.
 
 Real jobs on the real backends, in-process and a process pool: a million-case sizing study
-(1000 chunks of 1000 cases, ~0.4 CPU-s each: it cannot finish during the test) and three
+(500 chunks of 2000 cases, ~0.8 CPU-s each: it cannot finish during the test) and three
 one-case studies. The order is read from the scheduler's own
 record of what it did (``StudyJobs.events``: admitted, chunk done, finished), never from
 the clock: each one-case study submitted behind the big one, once the big one is running,
