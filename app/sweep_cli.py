@@ -101,7 +101,7 @@ def parts_directory(out: Path) -> Path:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from app.batch import JobDirectoryError, make_backend
     from app.batch.results import result_format
-    from app.batch.runner import StudyJob
+    from app.batch.runner import StudyJob, chunk_size_for_workers
     from idsice_core.mission.study import load_study
 
     out = Path(args.out)
@@ -124,7 +124,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.restart and parts.exists():
         shutil.rmtree(parts)
     try:
-        job = StudyJob(parts, study, chunk_size=args.chunk_size)
+        chunk_size = args.chunk_size or chunk_size_for_workers(study, args.workers or 1)  # a resumed job keeps its own
+        job = StudyJob(parts, study, chunk_size=chunk_size)
     except JobDirectoryError as exc:
         print(f"error: {exc} (or pass --restart)", file=sys.stderr)
         return EXIT_INVALID
@@ -168,7 +169,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="results.csv|.parquet", help="results file (format from its suffix)")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes (default 1: this process)")
     p.add_argument("--dask", metavar="ADDRESS", help='Dask scheduler tcp://HOST:PORT, or "local" for a LocalCluster on 127.0.0.1')
-    p.add_argument("--chunk-size", type=int, default=None, metavar="K", help="cases per task (default: from the study size)")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="K", help="cases per task (default: one per worker, at most 2000)")
     p.add_argument("--restart", action="store_true", help="discard the finished cases of an interrupted run")
     p.add_argument("--keep-parts", action="store_true", help="keep <out>.parts/ after the results are written")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -196,3 +196,17 @@ def test_progress_bar_text():
     assert lines[0].startswith("[..........]   0.0% 0/10 cases, 0 failed")
     assert lines[1].startswith("[#####.....]  50.0% 5/10 cases, 1 failed")
     assert lines[2].startswith("[##########] 100.0% 10/10 cases, 2 failed")
+
+
+def test_chunks_are_about_four_per_study_and_one_per_worker_in_a_sweep():
+    from app.batch.runner import chunk_size_for_workers, default_chunk_size
+
+    def lhs(n: int, outputs=("deorbit.reentry_s",)):
+        return load_study({"design": {"kind": "lhs", "samples": n, "seed": 1}, "outputs": list(outputs),
+                           "axes": [{"path": "deorbit.mass_kg", "distribution": {"kind": "uniform", "low": 1.6, "high": 2.4}}]})
+
+    assert [default_chunk_size(lhs(n)) for n in (1, 10, 4000, 100_000)] == [1, 3, 1000, 2000]
+    assert [chunk_size_for_workers(lhs(4000), w) for w in (1, 2, 3, 8)] == [2000, 2000, 1334, 1000]
+    assert chunk_size_for_workers(lhs(100_000), 2) == 2000 and chunk_size_for_workers(lhs(10), 4) == 3
+    costly = lhs(40, ("attitude.settle_s",))
+    assert default_chunk_size(costly) == chunk_size_for_workers(costly, 1) == 8
