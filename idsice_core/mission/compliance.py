@@ -60,7 +60,6 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
-from scipy.special import ndtr, ndtri
 
 from ..constants import SECONDS_PER_DAY, SECONDS_PER_JULIAN_YEAR
 from ..models.allocation import StuckElement
@@ -73,8 +72,8 @@ from .results import ComplianceMonteCarloResults, FailureTableResults
 from .scenario import FailedElementSpec, Scenario
 from .study import Study
 
-#: z of the two-sided 95 % interval.
-Z95 = float(ndtri(0.975))
+#: z of the two-sided 95 % interval (scipy.special.ndtri(0.975)).
+Z95 = 1.959963984540054
 #: Truncation of the solar-activity draw, in standard deviations of ln k.
 F107_TRUNCATION_SIGMA = 3.0
 #: The attitude cases, in the order of their probability intervals on the fifth draw.
@@ -239,6 +238,8 @@ class Draws:
 def draw_samples(scenario: Scenario, attitudes: dict[str, AttitudeCase], singles: list[int], pairs: list[int],
                  row_cases: list[AttitudeCase]) -> Draws:
     """The Monte Carlo's samples (the module docstring): PCG64(seed), six uniforms per sample."""
+    from scipy.special import ndtr, ndtri  # here: scipy.special is slow to import, and most runs never draw
+
     c = scenario.compliance
     u = np.random.Generator(np.random.PCG64(c.seed)).random((c.samples, 6))
     t = F107_TRUNCATION_SIGMA

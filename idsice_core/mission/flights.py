@@ -25,7 +25,6 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..models.aero import SurfaceModel, plate_drag_coefficient
 from ..models.drag_area import tumbling_plate_cd
@@ -217,6 +216,8 @@ def predict_flight(flight: Flight, *, surface: SurfaceModel = SurfaceModel(), di
         # a fifth of the tumbling value to five times the face-on one (Cd up to ~11 on the sail area)
         lo, hi = math.log(tumble_area / flight.mass_kg / 5.0), math.log(do_area / flight.mass_kg * 5.0)
         if miss(lo) > 0.0 > miss(hi):
+            from scipy.optimize import brentq  # here: scipy.optimize is slow to import
+
             effective = math.exp(brentq(miss, lo, hi, xtol=1e-4))
     return FlightPrediction(flight, observed, do_days, tumble_days, do_area / flight.mass_kg, tumble_area / flight.mass_kg,
                             effective, where, fraction)

@@ -37,7 +37,6 @@ from pydantic import (
     model_validator,
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
-from scipy.special import ndtr, ndtri
 
 from .scenario import (
     JSON_NUMBER,
@@ -144,6 +143,8 @@ class DistributionSpec(_StudySection):
             return self.low + u * (self.high - self.low)
         if self.kind == "loguniform":
             return np.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+        from scipy.special import ndtr, ndtri  # here: scipy.special is slow to import (uniform draws do without)
+
         # normal in z = (x - mean)/std, or in z = ln(x/median)/sigma
         if self.kind == "normal":
             to_z = lambda x: (x - self.mean) / self.std  # noqa: E731

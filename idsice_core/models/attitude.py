@@ -27,8 +27,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
-from scipy.integrate import solve_ivp
 
 from ..constants import R_EARTH
 from ..errors import (
@@ -257,6 +255,9 @@ def linear_response(
     stiff-capable: strong weights give fast closed-loop modes) with the gain interpolated
     from the Riccati solution (tens of ms).
     """
+    import scipy.linalg  # here, as scipy.integrate: slow to import, and a de-orbit sweep never needs them
+    from scipy.integrate import solve_ivp
+
     duration, step, steps = _check_timing(duration_s, step_s)
     _check_horizon(horizon)
     model = linear_model(inertia_kgm2, orbital_rate_rad_s)

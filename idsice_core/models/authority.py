@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import ConfigurationError, check_positive
 from .aero import FlowCondition, SurfaceModel, face_pressures
@@ -66,6 +65,8 @@ def max_torque_numerical(config: Configuration, flow: FlowCondition, surface: Su
     scale = max(flow.dynamic_pressure_Pa * config.total_sail_area_m2 * config.frame_width_m, 1e-300)
     bounds = [(-np.pi, np.pi)] * config.n_elements
     best = np.zeros(3)
+    from scipy.optimize import minimize  # here: scipy.optimize is slow to import, and a sweep may never need it
+
     for axis in range(3):
         def objective(deltas, axis=axis):
             loads = sail_loads_unchecked(config, deltas, _FLOW_NOMINAL, flow, surface)

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import (
     ConfigurationError,
@@ -246,6 +245,8 @@ def integrate_nonlinear(
     """
     t_eval = check_finite("t_eval_s", t_eval_s, error=ControlDesignError)
     j = check_inertia(inertia_kgm2)
+    from scipy.integrate import solve_ivp  # here: slow to import, and a sweep may never need it
+
     sol = solve_ivp(
         nonlinear_derivative, (float(t_eval[0]), float(t_eval[-1])), state.as_vector(), t_eval=t_eval,
         args=(j, orbital_rate_rad_s, orbit_radius_m, control_torque), rtol=rtol, atol=1e-14, max_step=max_step_s, method="DOP853",

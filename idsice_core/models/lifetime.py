@@ -66,7 +66,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.integrate import RK45
 
 from ..constants import (
     MU_EARTH,
@@ -373,6 +372,8 @@ class _AveragedBatch:
         """The averaged phase of every case: its lifetime, the Cowell case that finishes it, or its error."""
         s = self.settings
         n = len(self.cases)
+        from scipy.integrate import RK45  # here: scipy.integrate costs ~0.3 s to import, and a de-orbit sweep never needs it
+
         a_coef, b_coef, c_coef, e_coef = RK45.A, RK45.B, RK45.C, RK45.E
         exponent = -1.0 / (RK45.error_estimator_order + 1)
         atol = np.array([s.sma_tolerance_m, s.eccentricity_tolerance, s.eccentricity_tolerance,

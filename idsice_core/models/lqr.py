@@ -18,8 +18,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-from scipy.integrate import solve_ivp
 
 from ..errors import (
     ControlDesignError,
@@ -99,6 +97,8 @@ def riccati_residual(D, E, Q, R, K) -> np.ndarray:
 
 def lqr_infinite(D, E, Q, R) -> LqrGain:
     """Infinite-horizon LQR from the algebraic Riccati equation (Eqs. 31-33 with K' = 0)."""
+    import scipy.linalg  # here: slow to import, and a de-orbit sweep never needs it
+
     D = check_finite("D", D, error=ControlDesignError)
     E = check_finite("E", E, error=ControlDesignError)
     n, m = E.shape
@@ -139,6 +139,8 @@ def lqr_finite(D, E, Q, R, horizon_s: float, t_s=None, *, rtol: float = 1e-9) ->
     keep the unknowns near 1: with K itself, q_angle = 1e-300 put the tolerances among the
     subnormal numbers and the gains came out NaN.
     """
+    from scipy.integrate import solve_ivp  # here: slow to import, and a de-orbit sweep never needs it
+
     D = check_finite("D", D, error=ControlDesignError)
     E = check_finite("E", E, error=ControlDesignError)
     n, m = E.shape

@@ -210,3 +210,14 @@ def test_chunks_are_about_four_per_study_and_one_per_worker_in_a_sweep():
     assert chunk_size_for_workers(lhs(100_000), 2) == 2000 and chunk_size_for_workers(lhs(10), 4) == 3
     costly = lhs(40, ("attitude.settle_s",))
     assert default_chunk_size(costly) == chunk_size_for_workers(costly, 1) == 8
+
+
+def test_the_sweep_imports_leave_out_scipy_solvers_it_never_needs():
+    # ~0.4 s of every sweep's start (bench/bench_sweep.py); they load when a part needs them
+    import subprocess
+    import sys
+
+    code = ("import sys, app.cli, app.sweep_cli, app.batch, idsice_core.mission.batch; "
+            "print(sorted(m for m in ('scipy.integrate', 'scipy.optimize', 'scipy.special', 'scipy.linalg') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[2])
+    assert out.stdout.strip() == "[]"
