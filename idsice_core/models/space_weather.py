@@ -449,7 +449,9 @@ def load_space_weather(path: str | os.PathLike | None = None) -> CelesTrakTable:
     Raises :class:`SpaceWeatherError` (``parameter`` "space_weather_file") for a missing,
     unreadable, oversized or malformed file; never downloads anything.
     """
-    target = Path(BUNDLED_FILE if path is None else path)
+    if path is None:
+        return _bundled()
+    target = Path(path)
     try:
         info = target.stat()
     except OSError as exc:
@@ -462,6 +464,12 @@ def load_space_weather(path: str | os.PathLike | None = None) -> CelesTrakTable:
         raise SpaceWeatherError(f"space-weather file {str(target)!r} is larger than {MAX_FILE_BYTES // 2**20} MiB",
                                 parameter="space_weather_file")
     return _load(_resolved(str(target), info.st_dev, info.st_ino), info.st_size, info.st_mtime_ns)
+
+
+@lru_cache(maxsize=1)
+def _bundled() -> CelesTrakTable:
+    """The bundled copy, read once per process (package data: a batch asks for it once per case)."""
+    return load_space_weather(BUNDLED_FILE)
 
 
 @lru_cache(maxsize=64)
