@@ -4,13 +4,15 @@ Two studies of Table 3-like cases (mass 1.6-2.4 kg, area 50-78 m^2, perigee 310-
 - constant indices: F10.7 and F10.7a drawn over 70-250 sfu;
 - CelesTrak: the observed indices of 40 launch dates over 2000-2024 (a solar cycle and a half).
 
-For each, the real command ``idsice sweep STUDY --out results.csv --workers 2`` is timed
+For each, the real command ``idsice sweep STUDY --out results.csv --workers 2`` (its default
+chunks: one per worker, at most 2000 cases) is timed
 from the shell (pool start-up, imports and writing included), with the CPU time of the
 process tree. Then the parts, in this process: the command's imports, and the batch engine
 on one chunk of the study's own chunk size (cases per CPU-second; NRLMSIS's share, from
 cProfile).
 
-Run: ``python bench/bench_sweep.py [--cases 4000] [--workers 2]``.
+Run: ``python bench/bench_sweep.py [--cases 4000] [--workers 2] [--repeats 3]`` (the best of
+the repeats, which alternate between the studies, and every run's rate).
 """
 
 from __future__ import annotations
@@ -115,16 +117,22 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=4000)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=1, help="sweeps of each study, alternating (the machine is shared)")
     args = parser.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.2f} at the start")
     print(f"imports of the command: {import_time():.2f} s")
+    runs: dict[str, list[tuple[float, float]]] = {name: [] for name in studies(args.cases)}
+    for _ in range(args.repeats):
+        for name, study in studies(args.cases).items():
+            with tempfile.TemporaryDirectory() as tmp:
+                runs[name].append(sweep(study, args.workers, Path(tmp)))
     for name, study in studies(args.cases).items():
-        with tempfile.TemporaryDirectory() as tmp:
-            wall, cpu = sweep(study, args.workers, Path(tmp))
+        wall, cpu = min(runs[name])
         size, chunk_cpu, msis = chunk(study)
+        every = ", ".join(f"{args.cases / w:.0f}" for w, _ in runs[name])
         print(f"{name:<10} idsice sweep {args.cases} cases, {args.workers} workers: {wall:.2f} s wall, "
-              f"{args.cases / wall:.0f} cases/s; CPU {cpu:.1f} s; one chunk of {size}: {size / chunk_cpu:.0f} cases per CPU-s, "
-              f"NRLMSIS {100 * msis:.0f} % of it")
+              f"{args.cases / wall:.0f} cases/s (runs: {every}); CPU {cpu:.1f} s; one chunk of {size}: "
+              f"{size / chunk_cpu:.0f} cases per CPU-s, NRLMSIS {100 * msis:.0f} % of it")
     observed, constant = twin(studies(args.cases)["celestrak"])
     print(f"CelesTrak cases and their constant-index twins, 500 each, one process: {observed:.2f} / {constant:.2f} CPU-s "
           f"({observed / constant:.2f}x)")

@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 
 from app import jobs as app_jobs
 from app.api import create_api_app
-from app.batch import InProcessBackend, StudyJob
+from app.batch import InProcessBackend, StudyJob, default_chunk_size
 from app.jobs import studies_directory
 from app.settings import Settings
 from idsice_core.mission.batch import Case, evaluate_case, run_chunk
@@ -226,11 +226,11 @@ def test_a_job_gives_back_its_study_file_with_linked_axes(client):
 def test_delete_cancels_and_resume_finishes_without_redoing_cases(gated, client, settings):
     job = client.post("/api/v1/studies", json=LONG).json()
     url = job["urls"]["status"]
-    first_chunk_done(client, url)  # held after its first chunk (12 of the 96 cases)
+    first_chunk_done(client, url)  # held after its first chunk (24 of the 96 cases)
     r = client.delete(url)
     assert r.status_code == 200
     status = wait_for(lambda: client.get(url).json(), finished)
-    assert status["state"] == "cancelled" and status["n_done"] == 12
+    assert status["state"] == "cancelled" and status["n_done"] == 24 == default_chunk_size(load_study(LONG))
     partial = client.get(job["urls"]["results"]).json()
     assert partial["state"] == "cancelled" and len(partial["rows"]) == status["n_done"]
 

@@ -43,15 +43,20 @@ costs one NRLMSIS call per step for all cases together:
   two-body gravity gradient and the drag's Jacobians (the rest of J2 left out) converge
   the nodes, first with that guessed drag, then with NRLMSIS.
 * NRLMSIS is evaluated at each node's geodetic position with an altitude stencil of
-  +-``density_stencil_m``; later iterates, which move the nodes by metres, interpolate
-  log(rho) quadratically in altitude. A node that moves more than
+  +-``density_stencil_m`` (at every node, or with ``density_stencil_nodes="last"`` at the
+  step's last node only, whose slope the others take: NRLMSIS keeps its horizontal terms
+  between points that share a position, so the cost is the nodes, not the altitudes);
+  later iterates, which move the nodes by metres, interpolate log(rho) in altitude. A node that moves more than
   ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
   density was evaluated gets a fresh NRLMSIS evaluation, so the density used is that of
   the converged node to about 1e-4 (horizontal gradients of NRLMSIS are below 1e-4 per km).
-* Iterations stop when no node moves by more than ``iteration_rtol`` times the radius.
+* Iterations stop when no node moves by more than ``iteration_rtol`` times the radius. Each
+  case of a batch stops on its own and gets its own Newton matrix, so its numbers are the
+  same alone or in any batch.
 * The step is the smallest of a fraction of the osculating period, a fraction of the drag
   time v/|a_drag| and a fraction of the time H/|dh/dt| to cross one density scale
-  height. A step whose iteration diverges or does not converge is halved and redone.
+  height (a smaller fraction below ``plunge_alt_m``). A step whose iteration diverges or
+  does not converge is halved and redone.
 * Re-entry is the first time the geodetic altitude reaches ``end_alt_m``, found on the
   collocation polynomial (a 1/32-of-a-step scan, then bisection to 1e-6 of a step).
 

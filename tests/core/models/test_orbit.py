@@ -337,3 +337,22 @@ def test_the_last_node_stencil_keeps_every_centre_and_the_last_nodes_offsets():
     # the others' own slopes differ from the last node's by some per cent (H varies along a step)
     own = (every[3][:, :, 2] - every[3][:, :, 0]) / 2.0
     assert np.all(np.abs(own[:, :-1] / slope[:, :-1] - 1.0) < 0.25)
+
+
+def test_the_plunge_fraction_applies_below_its_altitude_only():
+    from idsice_core.mission.batch import batch_integrator_settings
+
+    base = replace(batch_integrator_settings(), plunge_alt_m=0.0)
+    case = orbit.paper_table3_case()
+    plain = orbit.propagate_deorbit_batch([case], base, record_series=False)[0]
+    # the same fraction below any altitude changes nothing
+    same = replace(base, plunge_alt_m=2000e3, plunge_scale_height_step_fraction=base.scale_height_step_fraction)
+    assert orbit.propagate_deorbit_batch([case], same, record_series=False)[0].reentry_s == plain.reentry_s
+    # below an altitude above the whole orbit, the plunge fraction is the fraction everywhere
+    everywhere = replace(base, plunge_alt_m=2000e3, plunge_scale_height_step_fraction=0.5)
+    uniform = replace(base, scale_height_step_fraction=0.5)
+    tight, reference = (orbit.propagate_deorbit_batch([case], s, record_series=False)[0] for s in (everywhere, uniform))
+    assert tight.reentry_s == reference.reentry_s and tight.n_steps == reference.n_steps > plain.n_steps
+    # the batch's 300 km: the final spiral takes shorter steps than with 2 H everywhere
+    batch = orbit.propagate_deorbit_batch([case], batch_integrator_settings(), record_series=False)[0]
+    assert batch.n_steps > plain.n_steps and batch.reentry_s == pytest.approx(plain.reentry_s, rel=1e-3)
