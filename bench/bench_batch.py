@@ -158,7 +158,7 @@ def main() -> None:
 
     # --- agreement with single evaluation ---------------------------------------------------------
     sample = np.linspace(0, n_batch - 1, n_check).astype(int)
-    single = [ev.evaluate_deorbit(scenarios[k])["reentry_s"] for k in sample]
+    single = [ev.evaluate_deorbit(scenarios[k]).reentry_s for k in sample]
     rel = np.array([abs(rows[k]["deorbit.reentry_s"] / s - 1.0) for k, s in zip(sample, single)])
     print(f"agreement on {n_check} cases      : max |batch/single - 1| = {rel.max():.2e}, median {np.median(rel):.2e} (limit 5e-3)")
 

@@ -256,7 +256,9 @@ def batch_integrator_settings():
 #: time, and the stencil's altitudes only at each step's last node. Re-entry times within
 #: 6e-5 of a converged reference (6 nodes, limits 2-4x tighter) over 300 Table 3-like
 #: cases with constant indices and 300 with CelesTrak's of 2000-2024, in 25-33 % fewer
-#: steps than 3 nodes on 1/8 revolution (max 3.7e-4); bench/bench_sweep.py, bench/bench_batch.py --wide.
+#: steps than 3 nodes on 1/8 revolution (max 3.7e-4), and within 1e-4 of single evaluation
+#: over a wide sample (A/m 0.2-400 m^2/kg, perigee 250-450 km, apogee to 800 km, any
+#: inclination, re-entries up to two days; was 1.4e-3); bench/bench_sweep.py, bench/bench_batch.py --wide.
 BATCH_SETTINGS_OVERRIDES: dict[str, Any] = {
     "nodes": 4,
     "steps_per_revolution": 6.0,

@@ -10,8 +10,8 @@ ways:
   shared NRLMSIS call, the attitude case by case), and within 5e-3 for the re-entry times
   and the lifetimes, whose Cowell phases the batch propagates with coarser step control
   (``BATCH_SETTINGS_OVERRIDES``: 4 Gauss-Legendre nodes instead of 12; measured within
-  6e-5 of a converged reference on Table 3-like cases and 1e-4 of single evaluation on
-  bench/bench_batch.py's wide sample);
+  6e-5 of a converged reference on Table 3-like cases, 1e-4 of single evaluation on
+  bench/bench_batch.py's wide sample, 2.9e-5 on the lifetimes of bench/bench_compliance.py);
 - the live dashboard routes on a real app (``/live/.../update`` and ``/refine``, the
   refine parts in its worker processes): equal to single evaluation to rounding, since
   they call the same part functions.
