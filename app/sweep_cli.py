@@ -124,7 +124,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.restart and parts.exists():
         shutil.rmtree(parts)
     try:
-        chunk_size = args.chunk_size or chunk_size_for_workers(study, args.workers or 1)  # a resumed job keeps its own
+        # a resumed job keeps its own; a Dask cluster's workers are not known here: the study's default
+        chunk_size = args.chunk_size or (None if args.dask else chunk_size_for_workers(study, args.workers or 1))
         job = StudyJob(parts, study, chunk_size=chunk_size)
     except JobDirectoryError as exc:
         print(f"error: {exc} (or pass --restart)", file=sys.stderr)
@@ -169,7 +170,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="results.csv|.parquet", help="results file (format from its suffix)")
     p.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes (default 1: this process)")
     p.add_argument("--dask", metavar="ADDRESS", help='Dask scheduler tcp://HOST:PORT, or "local" for a LocalCluster on 127.0.0.1')
-    p.add_argument("--chunk-size", type=int, default=None, metavar="K", help="cases per task (default: one per worker, at most 2000)")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="K", help="cases per task (default: one per worker, at most 2000; about 4 in all with --dask)")
     p.add_argument("--restart", action="store_true", help="discard the finished cases of an interrupted run")
     p.add_argument("--keep-parts", action="store_true", help="keep <out>.parts/ after the results are written")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
