@@ -55,16 +55,19 @@ def default_chunk_size(study: Study) -> int:
     case converges on its own), and the size depends on the study alone, so a resumed job
     keeps its chunks.
     """
-    cap = 8 if any(is_costly(o) for o in study.outputs) else 2000
-    return max(1, min(cap, math.ceil(study.n_cases / 4)))
+    return max(1, min(_chunk_cap(study), math.ceil(study.n_cases / 4)))
 
 
 def chunk_size_for_workers(study: Study, workers: int) -> int:
     """Cases per chunk for a run on ``workers`` worker processes: :func:`default_chunk_size`,
     or larger, up to one chunk per worker within its cap (``idsice sweep``: the fewer the
     chunks, the fewer integrator steps each case shares; the progress moves per chunk)."""
-    cap = 8 if any(is_costly(o) for o in study.outputs) else 2000
-    return max(default_chunk_size(study), min(cap, math.ceil(study.n_cases / max(1, workers))))
+    return max(default_chunk_size(study), min(_chunk_cap(study), math.ceil(study.n_cases / max(1, workers))))
+
+
+def _chunk_cap(study: Study) -> int:
+    """Most cases in one chunk: 8 when a costly output is asked for, else 2000."""
+    return 8 if any(is_costly(o) for o in study.outputs) else 2000
 
 
 @dataclass(frozen=True)

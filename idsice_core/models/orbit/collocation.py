@@ -156,20 +156,13 @@ class _Nodes:
     def update(self, residual: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """One simplified-Newton iteration on the residual a(R, V) - F (k, s, 3), m/s^2, of the
         steps ``idx`` (k,) (None: all m); returns the largest move of each one's nodes, m (k,)."""
-        if idx is None:
-            m, s = self.big_f.shape[:2]
-            delta = (self.newton @ residual.reshape(m, -1, 1)).reshape(m, s, 3)
-            self.big_f = self.big_f + delta
-            step_change = self.h2 * (self.col.abar @ delta)
-            self.positions = self.positions + step_change
-            self.velocities = self.velocities + self.h[:, None, None] * (self.col.a @ delta)
-            return np.max(np.abs(step_change), axis=(1, 2))
-        k, s = idx.size, self.big_f.shape[1]
-        delta = (self.newton[idx] @ residual.reshape(k, -1, 1)).reshape(k, s, 3)
-        self.big_f[idx] += delta
-        step_change = self.h2[idx] * (self.col.abar @ delta)
-        self.positions[idx] += step_change
-        self.velocities[idx] += self.h[idx][:, None, None] * (self.col.a @ delta)
+        rows = slice(None) if idx is None else idx
+        k, s = residual.shape[:2]
+        delta = (self.newton[rows] @ residual.reshape(k, -1, 1)).reshape(k, s, 3)
+        self.big_f[rows] += delta
+        step_change = self.h2[rows] * (self.col.abar @ delta)
+        self.positions[rows] += step_change
+        self.velocities[rows] += self.h[rows][:, None, None] * (self.col.a @ delta)
         return np.max(np.abs(step_change), axis=(1, 2))
 
     def reset(self, where: np.ndarray, v0: np.ndarray) -> None:
