@@ -37,6 +37,7 @@ import json
 import time
 
 import numpy as np
+import orjson
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
@@ -74,15 +75,23 @@ _BODY_ERRORS = {**_SESSION_ERRORS, **error_responses({422: "invalid request; loc
 
 
 class FastJSONResponse(JSONResponse):
-    """JSON straight from plain dicts and lists.
+    """JSON straight from plain dicts and lists, encoded by orjson.
 
     Returning a Response skips FastAPI's validation and ``jsonable_encoder`` walk of the
     answer, which cost several ms on the ~300-point series of a live update; the response
-    models document the shape (and the tests check the answers against them).
+    models document the shape (and the tests check the answers against them). orjson writes
+    the same floats as ``json`` (shortest round-trip) in a thirteenth of the time (a live update
+    of 49 kB: 0.15 ms against 2.0 ms, all of it holding the interpreter lock: a third of the
+    server's share of the lock under the 8-user load, bench/README.md). Its one refusal, an
+    integer beyond 64 bits (a page's ``seq`` may be one), goes to ``json``. The results hold
+    no NaN: :func:`idsice_core.mission.evaluate_builders.build` refuses them.
     """
 
     def render(self, content) -> bytes:
-        return json.dumps(content, separators=(",", ":"), allow_nan=False).encode("utf-8")
+        try:
+            return orjson.dumps(content)
+        except TypeError:
+            return json.dumps(content, separators=(",", ":"), allow_nan=False).encode("utf-8")
 
 
 def _live(request: Request) -> LiveSessions:

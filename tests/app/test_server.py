@@ -102,6 +102,19 @@ def test_update_returns_the_core_numbers(client, baseline_json):
     assert len(cd) == len(body["cd_profile"]["altitude_km"]) and np.all((cd > 2.0) & (cd < 2.6))
 
 
+def test_live_answers_carry_the_core_floats_exactly(client, baseline_json):
+    """The live routes' JSON (orjson) decodes to the very floats the core computed, and a
+    ``seq`` beyond 64 bits (orjson's one refusal) is answered too, through ``json``."""
+    sid = _session(client)
+    scenario = baseline_scenario()
+    r = client.post(f"/live/sessions/{sid}/update", json={"seq": 2**70, "scenario": baseline_json})
+    assert r.status_code == 200 and r.json()["seq"] == 2**70 and r.json()["stale"] is False
+    r = client.post(f"/live/sessions/{sid}/update", json={"seq": 2**70 + 1, "scenario": baseline_json})
+    direct = ev.evaluate_part("linear_attitude", scenario).to_json_dict()
+    assert r.json()["linear_attitude"] == direct  # == on every float of the ~300-point series
+    assert len(direct["t_s"]) > 100 and any(v != round(v, 6) for row in direct["euler_deg"] for v in row)
+
+
 def test_stale_requests_are_dropped(client, baseline_json):
     sid = _session(client)
     assert client.post(f"/live/sessions/{sid}/update", json={"seq": 5, "scenario": baseline_json}).json()["stale"] is False
