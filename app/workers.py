@@ -42,8 +42,14 @@ from idsice_core.errors import IdsiceError
 
 #: Modules the forkserver imports once; every worker is forked warm from it.
 _PRELOAD = ["app.warm"]
-#: How often a busy worker's CPU time is read, s.
+#: How often a busy worker's CPU time is read, s: at most every POLL_S, and at least every
+#: MAX_POLL_S. In between the pool waits until a task could reach its budget or, while tasks
+#: wait for a worker, LONG_TASK_CPU_S (a worker's CPU time grows by at most a second a
+#: second: its numerics run on one thread). 42 slow de-orbits in flight woke the pool's
+#: thread 114 times a second at a fixed POLL_S, each time taking the interpreter lock from
+#: the live routes.
 POLL_S = 0.05
+MAX_POLL_S = 1.0
 #: A task that has used this much CPU time is *long*: it no longer counts against the pool's
 #: size, so that slow tasks do not hold every worker while quick ones wait.
 LONG_TASK_CPU_S = 0.5
@@ -200,7 +206,7 @@ class WorkerPool:
         os.set_blocking(self._wake_w, False)
         self._closed = False
         self._thread: threading.Thread | None = None
-        self.stats = {"started": 0, "done": 0, "killed_budget": 0, "killed_cancel": 0, "lost": 0, "dropped": 0}
+        self.stats = {"started": 0, "done": 0, "killed_budget": 0, "killed_cancel": 0, "lost": 0, "dropped": 0, "wakeups": 0}
         #: (key, label) of each task as a worker took it, in order (the tests read the fairness from it).
         self.started: deque[tuple[str, str]] = deque(maxlen=1000)
 
@@ -298,6 +304,23 @@ class WorkerPool:
                 young += used is None or used - worker.cpu_start < LONG_TASK_CPU_S
         return young
 
+    def _poll_timeout(self, busy: list[_Worker]) -> float | None:
+        """Seconds until one of the ``busy`` workers may cross a threshold (see POLL_S)."""
+        if not busy:
+            return None
+        waiting = any(self._queues.values())
+        timeout = MAX_POLL_S
+        for worker in busy:
+            used = _cpu_seconds(worker.process.pid)
+            if used is None:
+                return POLL_S
+            used -= worker.cpu_start
+            if worker.task.budget_s is not None:
+                timeout = min(timeout, worker.task.budget_s - used)
+            if waiting and used < LONG_TASK_CPU_S:
+                timeout = min(timeout, LONG_TASK_CPU_S - used)
+        return max(POLL_S, timeout)
+
     def _dispatch(self) -> None:
         """Give queued tasks to idle workers: at most ``size`` young tasks at once, and 2 x size tasks."""
         while True:
@@ -384,9 +407,11 @@ class WorkerPool:
                     return
                 self._dispatch()
                 busy = [w for w in self._workers if w.task is not None]
+                timeout = self._poll_timeout(busy)
             self._set_outcomes()
             objects = [self._wake_r, *(w.conn for w in busy), *(w.process.sentinel for w in busy)]
-            ready = set(wait_for_ready(objects, timeout=POLL_S if busy else None))
+            ready = set(wait_for_ready(objects, timeout=timeout))
+            self.stats["wakeups"] += 1
             if self._wake_r in ready:
                 try:
                     os.read(self._wake_r, 4096)

@@ -1,4 +1,4 @@
-"""app.workers.WorkerPool: where a task's outcome is set.
+"""app.workers.WorkerPool: where a task's outcome is set, and how often the pool's thread wakes.
 
 A Future's done callbacks run in the thread that sets it. The pool's thread set outcomes while
 holding the pool's lock, and the live cache's callback then took the cache's lock; the event
@@ -62,3 +62,27 @@ def test_a_task_past_its_budget_fails_outside_the_pool_lock(pool):
     assert _callback_can_take_the_pool_lock(pool, future)
     with pytest.raises(BudgetExceeded, match=r"budget of 0\.3 s.*deorbit\.max_days"):
         future.result()
+
+
+def test_the_pool_wakes_for_thresholds_not_on_a_fixed_tick():
+    """A long task with nothing waiting wakes the pool's thread about once per MAX_POLL_S (it
+    woke every POLL_S: 20 times a second, each time taking the interpreter lock from the live
+    routes), and the budget is still met to within a poll of the CPU time."""
+    from app.workers import MAX_POLL_S, POLL_S, BudgetExceeded
+    from tests.app.worker_tasks import spin
+
+    pool = WorkerPool("test", 1)
+    try:
+        pool.run("warm", os.getpid)  # the worker started
+        before = pool.stats["wakeups"]
+        assert pool.submit("tab-a", spin, 2.0, budget_s=30.0).result(timeout=60) > 0
+        wakeups = pool.stats["wakeups"] - before
+        # 2 s of spin: at most 2 / MAX_POLL_S + the submit's and the result's wakes (+1 for
+        # a slow fork), against 2 / POLL_S = 40 at a fixed tick
+        assert wakeups <= 2.0 / MAX_POLL_S + 3, wakeups
+        assert 2.0 / POLL_S > 10 * (2.0 / MAX_POLL_S)
+        future = pool.submit("tab-a", spin, 30.0, budget_s=0.7)
+        with pytest.raises(BudgetExceeded):
+            future.result(timeout=60)
+    finally:
+        pool.close()
