@@ -34,6 +34,7 @@ import asyncio
 import json
 import os
 import socket
+import sys
 import threading
 from collections import OrderedDict
 from urllib.parse import urlsplit
@@ -81,6 +82,16 @@ def _response(status: int, reason: str, loc: list, msg: str, kind: str, retry_af
             f"{retry}Connection: close\r\n\r\n").encode() + body
 
 
+async def _readable(loop: asyncio.AbstractEventLoop, sock: socket.socket) -> None:
+    """Wait until ``sock`` has input (or its end)."""
+    ready = loop.create_future()
+    loop.add_reader(sock.fileno(), lambda: ready.done() or ready.set_result(None))
+    try:
+        await ready
+    finally:
+        loop.remove_reader(sock.fileno())
+
+
 class _Relay:
     """One proxied websocket: client <-> viser, with the client's frames checked."""
 
@@ -122,11 +133,12 @@ class _Relay:
             self.writer.transport.abort()
 
     async def _drop_input(self) -> None:
-        """Read and drop what the client still sends, LINGER_BYTES at most: from a duplicate
-        of the socket into one scratch buffer, the interpreter lock released in each recv,
-        not through the StreamReader, whose copies cost the server 75 ms of CPU per 49 MiB
-        message against 21 ms now (bench/bench_viewer_guard.py; at the guard's 4 upgrades a
-        second, a third of a core taken from the API's event loop)."""
+        """Drop what the client still sends, LINGER_BYTES at most: from a duplicate of the
+        socket, not through the StreamReader, whose copies cost the server 75 ms of CPU per
+        49 MiB message (bench/bench_viewer_guard.py; at the guard's 4 upgrades a second, a
+        third of a core taken from the API's event loop). On Linux the kernel discards the
+        bytes without copying them (``MSG_TRUNC`` on TCP, tcp(7)); elsewhere they are read
+        into one scratch buffer that nothing reads."""
         transport = self.writer.transport
         sock = transport.get_extra_info("socket")
         if sock is None:
@@ -134,11 +146,16 @@ class _Relay:
         transport.pause_reading()  # the transport no longer reads: the duplicate does
         dropped = len(getattr(self.reader, "_buffer", b""))
         scratch = bytearray(DROP_READ_BYTES)
+        flags = getattr(socket, "MSG_TRUNC", 0) if sys.platform.startswith("linux") else 0
         loop = asyncio.get_running_loop()
         with socket.socket(fileno=os.dup(sock.fileno())) as duplicate:
             duplicate.setblocking(False)
             while dropped < LINGER_BYTES:
-                got = await loop.sock_recv_into(duplicate, scratch)
+                try:
+                    got = duplicate.recv_into(scratch, len(scratch), flags)
+                except (BlockingIOError, InterruptedError):
+                    await _readable(loop, duplicate)
+                    continue
                 if not got:
                     return
                 dropped += got
