@@ -20,7 +20,8 @@ request head (at most MAX_HEAD_BYTES, within ``header_timeout_s``), then:
   sent after REFUSED_DELAY_S (viser's client tries again by itself). Each new viewer costs the server a scene; 11 a
   second (an attacker reconnecting after each refused message) took /health's p95 to x3.7.
 - **Connection cap**: at most ``max_connections`` websockets at once; a new one closes the
-  oldest (close frame 1008). Connections whose head is still to come count too, up to
+  oldest (close frame 1008, or a 503 JSON ``viewer_busy`` if viser has not answered its
+  upgrade yet: the client still reads HTTP). Connections whose head is still to come count too, up to
   4 x ``max_connections``, beyond which new ones are closed at once.
 
 Plain HTTP requests (the viewer's page and files) are passed through with a
@@ -100,6 +101,7 @@ class _Relay:
         self.reader, self.writer = reader, writer
         self.up_reader, self.up_writer = up_reader, up_writer
         self.client_lock = asyncio.Lock()  # held while one frame (or the handshake) goes to the client
+        self.upgraded = False  # the handshake's answer has gone to the client: it now reads frames
         self.closed = False
         self.tasks: list[asyncio.Task] = []
 
@@ -122,7 +124,11 @@ class _Relay:
         try:
             async with asyncio.timeout(LINGER_S):
                 async with self.client_lock:
-                    self.writer.write(_close_frame(code, reason))
+                    if self.upgraded:
+                        self.writer.write(_close_frame(code, reason))
+                    else:  # still waiting for its handshake's answer: a close frame would be garbage to it
+                        self.writer.write(_response(503, "Service Unavailable", ["header", "upgrade"], reason, "viewer_busy",
+                                                    retry_after_s=1))
                     await self.writer.drain()
                 if self.writer.can_write_eof():
                     self.writer.write_eof()
@@ -199,6 +205,7 @@ class _Relay:
     async def viser_to_client(self) -> None:
         async with self.client_lock:  # the handshake's answer
             self.writer.write(await self.up_reader.readuntil(b"\r\n\r\n"))
+            self.upgraded = True
             await self.writer.drain()
         while True:
             head = await self.up_reader.readexactly(2)

@@ -219,3 +219,54 @@ def test_new_viewer_connections_beyond_the_rate_get_a_503_and_the_viewer_port_go
     _full_bucket()
     with _viewer(server, "tab-rate-after") as ws:  # a second later the viewer opens again
         ws.ping().wait(30)
+
+
+def test_a_connection_evicted_before_its_handshake_answer_gets_a_json_503_not_a_close_frame():
+    """The cap closes the oldest connection; if viser has not answered its upgrade yet, the
+    client still reads HTTP, so it gets a 503 JSON (``viewer_busy``), not a websocket close
+    frame that it would read as garbage. The real guard, in front of a peer that accepts the
+    upgrade and never answers (a viser slow to answer)."""
+    import threading
+
+    from app.viewer.proxy import ViewerGuard
+
+    silent = socket.create_server(("127.0.0.1", 0))
+    heads, held = threading.Semaphore(0), []
+
+    def accept():
+        while True:
+            try:
+                conn, _ = silent.accept()
+            except OSError:
+                return
+            held.append(conn)
+            conn.recv(65536)  # the upgrade's head: the guard has registered the relay by now
+            heads.release()
+
+    threading.Thread(target=accept, daemon=True).start()
+    guard = ViewerGuard("127.0.0.1", 0, silent.getsockname()[1], allowed_hosts=frozenset({"127.0.0.1"}), dashboard_port=1,
+                        cors_origins=[], max_connections=1).start()
+    upgrade = (f"GET /session/tab-x HTTP/1.1\r\nHost: 127.0.0.1:{guard.port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+               "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n").encode()
+    clients = []
+    try:
+        for _ in range(2):
+            client = socket.create_connection(("127.0.0.1", guard.port), timeout=30)
+            client.sendall(upgrade)
+            clients.append(client)
+            assert heads.acquire(timeout=30), "the guard did not pass the upgrade on"
+        answer = b""
+        while chunk := clients[0].recv(65536):
+            answer += chunk
+        head, _, body = answer.partition(b"\r\n\r\n")
+        assert head.startswith(b"HTTP/1.1 503 "), answer[:80]
+        assert b"Retry-After: 1" in head
+        detail = json.loads(body)["detail"][0]
+        assert detail["type"] == "viewer_busy" and detail["loc"] == ["header", "upgrade"]
+        assert "too many viewer connections" in detail["msg"]
+        assert guard.stats["evicted"] == 1
+    finally:
+        for sock in clients + held:
+            sock.close()
+        silent.close()
+        guard.stop()
