@@ -21,9 +21,12 @@ W0_500KM = 0.0011067834463349404
 
 @given(st.floats(-2, 2), st.floats(0.1, 10), st.floats(1e-3, 1e3), st.floats(1e-3, 1e3))
 def test_scalar_lqr_closed_form(a, b, q, r):
-    # x' = a x + b u: the ARE 2 a P - P^2 b^2 / r + q = 0 has P = (a r + sqrt(a^2 r^2 + q r b^2)) / b^2
+    # x' = a x + b u: the ARE 2 a P - P^2 b^2 / r + q = 0 has P = (a r + s) / b^2, s = sqrt(a^2 r^2 + q r b^2),
+    # written q r / (s - a r) for a < 0: there a r + s cancels (a = -2, r = 1e3, q = 1e-3 lost 8 digits of
+    # the reference, not of the solver)
     gain = lqr.lqr_infinite([[a]], [[b]], [[q]], [[r]])
-    p = (a * r + math.sqrt(a * a * r * r + q * r * b * b)) / (b * b)
+    s = math.sqrt(a * a * r * r + q * r * b * b)
+    p = (a * r + s) / (b * b) if a >= 0 else q * r / (s - a * r)
     assert gain.K[0, 0] == pytest.approx(p, rel=1e-8)
     assert gain.G[0, 0] == pytest.approx(b * p / r, rel=1e-8)
     # closed loop a - b^2 P / r = -sqrt(a^2 + q b^2 / r)
