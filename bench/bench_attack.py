@@ -16,7 +16,9 @@ own thread:
 
 Target (issue 17): the honest users' ``/health`` and live ``/update`` p95 under 3x their
 phase-1 values, with zero errors. Usage: ``python bench/bench_attack.py [--clients 10]
-[--duration-s 60] [--json FILE]``.
+[--duration-s 60] [--json FILE]``. The defaults are the reference: under attack the users
+wait ~38 s for each ``/evaluate``, so a run of 30 s rests its attacked ``/update`` p95 on
+~200-250 requests (printed as ``n``), and its ratio moves by about x1.5 from run to run.
 """
 
 from __future__ import annotations
@@ -210,6 +212,12 @@ def _attacker(url: str, names: list[str], nice: int, stop_event, results) -> Non
 
 
 def phase(url, clients, duration_s, attacks: list[str], proc, attacker_nice: int = 0) -> dict:
+    """One timed phase. Each starts as warm as the first: the baseline's parts are computed
+    again first (:func:`warm_up`), since the phase before pushed them out of the live cache.
+    Without it only the calm phase started warm, and the attacked phase's first refines (all
+    the users' at once, ~1 s each) set its /update p95 (all 20 of the slowest 5 % of one
+    run's updates fell in the 0.5 s after them)."""
+    warm_up(url)
     health = Health(url)
     threading.Thread(target=health.run, daemon=True).start()
     context = multiprocessing.get_context("spawn")
@@ -282,13 +290,12 @@ def main(argv=None) -> int:
         parser.error(f"unknown attacks {sorted(unknown)}; choose from {', '.join(ATTACKS)}")
     runs = [names] + ([[n] for n in names] if args.each and len(names) > 1 else [])
     with running_server() as server:
-        warm_up(server.url)
         calm = phase(server.url, args.clients, args.duration_s, [], server.process)
         attacked_runs = [phase(server.url, args.clients, args.duration_s, run, server.process, args.attacker_nice) for run in runs]
     report = {"clients": args.clients, "duration_s": args.duration_s, "attacker_nice": args.attacker_nice, "calm": calm,
               "attacked": attacked_runs}
     print(f"calm: health p50/p95 {_ms(calm['health']['p50_ms'])}/{_ms(calm['health']['p95_ms'])} ms, update "
-          f"{_ms(calm['update']['p50_ms'])}/{_ms(calm['update']['p95_ms'])} ms, refine p95 {_ms(calm['refine']['p95_ms'])}, "
+          f"{_ms(calm['update']['p50_ms'])}/{_ms(calm['update']['p95_ms'])} ms (n {calm['update']['n']}), refine p95 {_ms(calm['refine']['p95_ms'])}, "
           f"evaluate p95 {_ms(calm['evaluate']['p95_ms'])} ms, errors {calm['errors']}")
     met_all = True
     for attacked in attacked_runs:
@@ -297,7 +304,7 @@ def main(argv=None) -> int:
         label = "all at once" if len(attacked["attacks"]) > 1 else attacked["attacks"][0]
         print(f"{label}: health p50/p95 {_ms(attacked['health']['p50_ms'])}/{_ms(attacked['health']['p95_ms'])} ms "
               f"(x{_ms(ratios['health'])}), update {_ms(attacked['update']['p50_ms'])}/{_ms(attacked['update']['p95_ms'])} ms "
-              f"(x{_ms(ratios['update'])}), refine p95 {_ms(attacked['refine']['p95_ms'])}, evaluate p95 "
+              f"(x{_ms(ratios['update'])}, n {attacked['update']['n']}), refine p95 {_ms(attacked['refine']['p95_ms'])}, evaluate p95 "
               f"{_ms(attacked['evaluate']['p95_ms'])} ms, honest errors {attacked['errors']}, sent {attacked['attacks_sent']}, "
               f"main RSS max {_ms(attacked['main_rss_mb_max'])} MB: {'met' if met else 'NOT met'}")
     print("targets (p95 <= 3x calm, no honest errors): " + ("met" if met_all else "NOT met"))
