@@ -59,6 +59,8 @@ LINGER_S = 2.0
 LINGER_BYTES = 64 << 20
 #: Bytes read at a time from a closed connection's remaining input.
 DROP_READ_BYTES = 1 << 20
+#: recv flags of that read: on Linux TCP the kernel discards the bytes without copying them.
+DROP_FLAGS = getattr(socket, "MSG_TRUNC", 0) if sys.platform.startswith("linux") else 0
 
 
 def _new_event_loop() -> asyncio.AbstractEventLoop:
@@ -152,13 +154,12 @@ class _Relay:
         transport.pause_reading()  # the transport no longer reads: the duplicate does
         dropped = len(getattr(self.reader, "_buffer", b""))
         scratch = bytearray(DROP_READ_BYTES)
-        flags = getattr(socket, "MSG_TRUNC", 0) if sys.platform.startswith("linux") else 0
         loop = asyncio.get_running_loop()
         with socket.socket(fileno=os.dup(sock.fileno())) as duplicate:
             duplicate.setblocking(False)
             while dropped < LINGER_BYTES:
                 try:
-                    got = duplicate.recv_into(scratch, len(scratch), flags)
+                    got = duplicate.recv_into(scratch, len(scratch), DROP_FLAGS)
                 except (BlockingIOError, InterruptedError):
                     await _readable(loop, duplicate)
                     continue
