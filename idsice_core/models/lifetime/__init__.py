@@ -63,7 +63,7 @@ Guidelines, 2007/2020; ISO 24113) and the 5-year rule (FCC 22-74, 2022, for US-l
 LEO missions). A run that does not re-enter within its horizon fails both rules when the
 horizon reaches them, and leaves them undetermined (None) when it does not.
 
-Modules: :mod:`.results` (settings, results, the rules), :mod:`.averaged` (the orbit-averaged
+Modules: :mod:`.lifetime_result` (settings, results, the rules), :mod:`.averaged` (the orbit-averaged
 phase of a batch), :mod:`.estimate` (the entry points: one case, many, per mode, per launch date).
 """
 
@@ -84,7 +84,7 @@ from .estimate import (
     launch_offsets_s,
     lifetimes_vs_launch,
 )
-from .results import (
+from .lifetime_result import (
     DEFAULT_HORIZON_S,
     DEFAULT_LIFETIME_SETTINGS,
     RK45_REFERENCE_SETTINGS,

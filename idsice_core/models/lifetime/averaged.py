@@ -12,7 +12,7 @@ from ...errors import NumericalError, OrbitError
 from ..mean_elements import _cross, _mean_state, _osculating_elements, j2_secular_rates
 from ..orbit import DeorbitCase, DeorbitResult, TrackDensity, geodetic_from_cylindrical
 from .kernels import drag_sums, orbit_samples
-from .results import LifetimeResult, LifetimeSettings, _finish
+from .lifetime_result import LifetimeResult, LifetimeSettings, _finish
 
 #: Step-size control of scipy's RK45 (scipy.integrate._ivp.rk), which the averaged phase repeats.
 RK45_SAFETY, RK45_MIN_FACTOR, RK45_MAX_FACTOR = 0.9, 0.2, 10.0

@@ -54,7 +54,7 @@ from ..mean_elements import _mean_state, j2_secular_rates
 from ..orbit import DeorbitCase, TrackDensity
 from ..orbit.epoch import _geodetic_up, geodetic_from_cylindrical
 from .averaged import _AveragedBatch, _AveragedPhase, _handover_due, _Samples, _sum_samples
-from .results import LifetimeSettings, _finish
+from .lifetime_result import LifetimeSettings, _finish
 
 #: Most fixed-point sweeps of a step's collocation equations, and most fresh evaluations of a node.
 MAX_SWEEPS = 30

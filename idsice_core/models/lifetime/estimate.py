@@ -16,7 +16,7 @@ from ..orbit import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings, OrbitElem
 from ..space_weather import SolarCycle, SpaceWeather
 from .averaged import _AveragedBatch, _AveragedPhase
 from .collocated import _CollocatedBatch
-from .results import DEFAULT_LIFETIME_SETTINGS, LifetimeResult, LifetimeSettings, _horizon
+from .lifetime_result import DEFAULT_LIFETIME_SETTINGS, LifetimeResult, LifetimeSettings, _horizon
 
 def _batch_key(case: DeorbitCase) -> tuple:
     """What the cases of one :class:`_AveragedBatch` (and one Cowell group) must share."""
