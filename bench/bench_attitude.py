@@ -9,8 +9,6 @@ from __future__ import annotations
 import time
 
 from idsice_core.models import attitude as at
-from idsice_core.models.allocation import Allocator
-from idsice_core.models.coordinate_frames import flow_direction_body
 
 
 def best_of(fn, repeats: int) -> float:
@@ -31,17 +29,6 @@ def main() -> None:
     steps = result.series.t_s.size - 1
     evaluations = result.allocation_iterations * steps + 1
 
-    # the loads evaluations alone, on the same angles and attitudes, for the share of the loop
-    allocator = Allocator(case.config, case.flow, case.surface)
-    r1 = flow_direction_body(*result.series.euler_rad.T)
-    deltas = result.series.deltas_rad
-
-    def loads_only():
-        for k in range(steps + 1):
-            allocator.loads(deltas[k], r1[k])
-
-    loads_time = best_of(loads_only, 9)
-
     linear = best_of(
         lambda: at.linear_response(case.inertia_kgm2, case.orbital_rate_rad_s, case.initial_euler_rad, case.initial_rates_rad_s, duration_s=3000.0),
         50,
@@ -52,8 +39,7 @@ def main() -> None:
     )
     print(f"closed loop, 3000 s at 1 Hz with allocation (Table 1): {closed * 1e3:.1f} ms  (target <= 150 ms)")
     print(f"  loads evaluations: {evaluations:.0f} ({result.allocation_iterations:.4f} per period)")
-    print(f"  of which the {steps + 1} loads calls alone: {loads_time * 1e3:.1f} ms ({loads_time / (steps + 1) * 1e6:.1f} us each, {loads_time / closed:.0%} of the loop)")
-    print(f"  the rest (LQR, allocation step, dynamics, bookkeeping): {(closed - loads_time) / steps * 1e6:.1f} us per period")
+    print(f"  per control period (observation, LQR, allocation, loads, rigid body; the whole run over {steps}): {closed / steps * 1e6:.1f} us")
     print(f"linear LQR response, 3000 s on a 1 s grid, infinite horizon: {linear * 1e3:.2f} ms  (target <= 5 ms)")
     print(f"linear LQR response, finite horizon (Eq. 33 integrated): {finite * 1e3:.1f} ms")
     print(f"settling: linear {result.linear_settle_s} s, closed loop {result.settle_s} s; torque error {result.torque_error_rel:.2e}")

@@ -40,7 +40,8 @@ from ..errors import ConfigurationError, IdsiceError, check_finite, check_range
 from .aero import FlowCondition, SurfaceModel
 from .coordinate_frames import element_index
 from .geometry import Configuration
-from .loads import Loads, sail_loads_unchecked
+from . import allocation_kernels as _kernels
+from .loads import Loads, kernel_inputs, sail_loads_unchecked
 from .motor import Motor
 
 
@@ -161,31 +162,6 @@ class Allocation:
     loads: Loads
 
 
-def _max_abs(values: np.ndarray) -> float:
-    """max |values| through the ufunc reduction (skips ndarray.max's wrapper in the hot loop)."""
-    return np.maximum.reduce(np.abs(values))
-
-
-def _solve_symmetric3(normal: np.ndarray, rhs: np.ndarray, damping_rel: float) -> np.ndarray | None:
-    """Solve (N + mu I) y = rhs for a symmetric 3 x 3 N, mu = damping_rel tr(N)/3 (Cramer's rule).
-
-    Returns None when N vanishes (no free element has any authority).
-    """
-    (a, b, c), (_, e, f), (_, _, i) = normal.tolist()
-    mu = damping_rel * (a + e + i) / 3.0
-    if not mu > 0.0 and not a + e + i > 0.0:
-        return None
-    a, e, i = a + mu, e + mu, i + mu
-    ca, cb, cc = e * i - f * f, c * f - b * i, b * f - c * e
-    det = a * ca + b * cb + c * cc
-    if det == 0.0:
-        return None
-    ce, cf, ci = a * i - c * c, b * c - a * f, a * e - b * b
-    r0, r1, r2 = rhs.tolist()
-    inv = 1.0 / det
-    return np.array([(ca * r0 + cb * r1 + cc * r2) * inv, (cb * r0 + ce * r1 + cf * r2) * inv, (cc * r0 + cf * r1 + ci * r2) * inv])
-
-
 class Allocator:
     """Allocation context for one configuration, flow and set of failures (immutable after init).
 
@@ -231,6 +207,13 @@ class Allocator:
         scale = flow.dynamic_pressure_Pa * config.total_sail_area_m2 * config.frame_width_m
         self.floor = settings.torque_floor_Nm if settings.torque_floor_Nm is not None else max(1e-9 * scale, 1e-300)
         self.floor2 = self.floor**2
+        # the compiled kernels' view of this context (idsice_core.models.allocation_kernels)
+        self.kernel_context = (
+            self.reference, self.free_float, self.stuck_index.astype(np.int64), self.stuck_angle, self.lower, self.upper,
+            float(self.max_travel), self.rate_limited, float(self.step), self.any_stuck, self.plain, float(settings.damping_rel),
+            float(settings.max_step_rad), float(settings.bias_pull), self.mid, self.half_width, float(self.tracking_tol2), float(self.floor2),
+        )
+        self.loads_context = kernel_inputs(config, flow, surface, self.n_nodes)
 
     def loads(self, deltas: np.ndarray, flow_body: np.ndarray) -> Loads:
         """Loads at ``deltas`` for the flow r1_b (the analytic-Jacobian core call)."""
@@ -261,45 +244,8 @@ class Allocator:
         operating point for pull = 1. Angles that leave [lo, hi] are frozen at the bound and
         the rest re-solved (at most three passes).
         """
-        damping = self.settings.damping_rel
-        if self.any_stuck:
-            jacobian = jacobian * self.free_float
-        if pull:
-            d0 = (self.reference - deltas) * pull
-            if self.any_stuck:
-                d0 *= self.free_float
-            rhs = target - torque - jacobian @ d0
-        else:
-            d0 = 0.0
-            rhs = target - torque
-        jf = jacobian
-        new = deltas + d0
-        for _ in range(3):
-            y = _solve_symmetric3(jf @ jf.T, rhs, damping)
-            if y is None:
-                break
-            new = deltas + d0 + jf.T @ y
-            if not np.maximum(lo - new, new - hi).max() > 0.0:
-                break
-            # freeze the violators at their bound; the others absorb their share
-            fixed = (new < lo) | (new > hi)
-            clipped = np.minimum(np.maximum(new, lo), hi)
-            d_fixed = np.where(fixed, clipped - deltas, d0)
-            rhs = rhs - jf @ (np.where(fixed, d_fixed, 0.0) - np.where(fixed, d0, 0.0))
-            d0 = d_fixed
-            jf = jf * ~fixed
-        new = np.minimum(np.maximum(new, lo), hi)
-        largest = float(np.abs(new - deltas).max())
-        if largest > self.settings.max_step_rad:  # trust region: keep the linearisation meaningful
-            new = deltas + (new - deltas) * (self.settings.max_step_rad / largest)
-        if self.step:
-            # round to the motor step, stepping back inside the bounds where rounding left them
-            q = self.motor.quantise(new)
-            q = np.where(q > hi + 1e-12, q - self.step, q)
-            new = np.where(q < lo - 1e-12, q + self.step, q)
-        if self.any_stuck:
-            new[self.stuck_index] = self.stuck_angle
-        return new
+        return _kernels.step_towards(deltas, np.ascontiguousarray(jacobian, float), np.asarray(torque, float), np.asarray(target, float),
+                                     np.asarray(lo, float), np.asarray(hi, float), float(pull), self.kernel_context)
 
     def tolerance(self, target: np.ndarray) -> float:
         """Residual tolerance for ``target``, N m."""
@@ -318,42 +264,16 @@ class Allocator:
             result = self.solve(target, flow_body, previous, polish=False)
             tol = self.settings.tracking_tolerance_rel * max(math.sqrt(float(target @ target)), self.floor)
             return result.deltas_rad, result.loads, max(result.iterations, 1), bool(np.linalg.norm(result.residual_Nm) <= tol)
-        iterations = 0
-        deltas = self._pull_step(previous, predicted.torque_jacobian, predicted.torque_Nm, target)
-        loads = self.loads(deltas, flow_body)
-        iterations += 1
-        residual = loads.torque_Nm - target
-        error2 = float(residual @ residual)
-        tol2 = self.tracking_tol2 * max(float(target @ target), self.floor2)
-        if error2 > tol2 and iterations < max_iterations:
-            lo, hi = self.bounds(previous) if self.rate_limited else (self.lower, self.upper)
-            while error2 > tol2 and iterations < max_iterations:
-                trial = self.step_towards(deltas, loads.torque_jacobian, loads.torque_Nm, target, lo, hi, 0.0)
-                trial_loads = self.loads(trial, flow_body)
-                iterations += 1
-                residual = trial_loads.torque_Nm - target
-                trial2 = float(residual @ residual)
-                if trial2 >= error2:
-                    break
-                deltas, loads, error2 = trial, trial_loads, trial2
-        return deltas, loads, iterations, error2 <= tol2
+        deltas, force, torque, force_jac, torque_jac, iterations, ok = _kernels.track(
+            np.asarray(target, float), np.asarray(flow_body, float), np.asarray(previous, float), predicted.torque_Nm,
+            np.ascontiguousarray(predicted.torque_jacobian), int(max_iterations), self.kernel_context, self.loads_context)
+        return deltas, Loads(force, torque, force_jac, torque_jac), iterations, ok
 
     def _pull_step(self, previous, jacobian, torque, target) -> np.ndarray:
         """The closed loop's first step (pull towards the operating point), with a lean path for
         the usual case: no stuck element, no rate or angle bound within reach, no quantisation."""
-        if not self.plain:
-            lo, hi = self.bounds(previous) if self.rate_limited else (self.lower, self.upper)
-            return self.step_towards(previous, jacobian, torque, target, lo, hi, self.settings.bias_pull)
-        d0 = (self.reference - previous) * self.settings.bias_pull
-        y = _solve_symmetric3(jacobian @ jacobian.T, target - torque - jacobian @ d0, self.settings.damping_rel)
-        step = d0 if y is None else d0 + jacobian.T @ y
-        largest = float(_max_abs(step))
-        if largest > self.settings.max_step_rad:
-            step *= self.settings.max_step_rad / largest
-        new = previous + step
-        if float(_max_abs(new - self.mid)) > self.half_width:
-            return self.step_towards(previous, jacobian, torque, target, self.lower, self.upper, self.settings.bias_pull)
-        return new
+        return _kernels.pull_step(np.asarray(previous, float), np.ascontiguousarray(jacobian, float), np.asarray(torque, float),
+                                  np.asarray(target, float), self.kernel_context)
 
     def solve(self, target, flow_body, previous, *, predicted: Loads | None = None, max_iterations: int | None = None,
               polish: bool = True, start=None) -> Allocation:

@@ -38,9 +38,9 @@ from ..errors import (
 )
 from .aero import FlowCondition, SurfaceModel
 from .allocation import AllocationSettings, Allocator, stuck_indices
+from .closed_loop import MAX_SUBSTEPS_PER_RUN, MAX_TURN_PER_STEP_RAD, BUDGET_USED, NOT_FINITE, RUNNING, advance, observe, run_periods
 from .dynamics import (
     _gg_coefficients,
-    _midpoint_step_floats,
     check_inertia,
     gravity_gradient_tensor,
     initial_state,
@@ -59,17 +59,6 @@ TABLE1_INITIAL_EULER_RAD = np.radians([1.0, 1.0, 1.0])
 TABLE1_INITIAL_RATES_RAD_S = np.radians([0.001, 0.001, 0.001])
 #: Settling band, a fraction of the largest initial |Euler angle|.
 SETTLING_FRACTION = 0.01
-#: Largest turn of the body in one rigid-body (midpoint) step, rad: a control period in which
-#: it turns further (its rate, and the spin-up by the held torque and the gravity gradient) is
-#: split into equal substeps. The explicit midpoint rule
-#: is accurate for small turns per step and diverges for turns of order 1 rad (a 155 s control
-#: period on Table 1 gave NaN).
-MAX_TURN_PER_STEP_RAD = 0.02
-#: Rigid-body steps allowed in one run (a work budget, ~1 s): a loop that has lost the
-#: attitude and tumbles ever faster stops with a NumericalError when it is used up.
-MAX_SUBSTEPS_PER_RUN = 200_000
-
-
 def _check_horizon(horizon) -> None:
     if horizon not in ("infinite", "finite"):
         raise ControlDesignError(f'horizon must be "infinite" or "finite", got {horizon!r}', parameter="horizon")
@@ -289,22 +278,38 @@ def linear_response(
     return LinearResponse(t, x[:, :3], x[:, 3:], u, settling_time(t, x[:, :3]), float(np.abs(u).max()))
 
 
-def _gain_rows(case: AttitudeCase, steps: int, period: float):
-    """LQR gains at the control instants as nested float tuples (G is 3 x 6)."""
+def _gain_rows(case: AttitudeCase, steps: int, period: float) -> np.ndarray:
+    """LQR gains at the control instants, (steps + 1, 3, 6)."""
     model = linear_model(case.inertia_kgm2, case.orbital_rate_rad_s)
     if case.horizon == "infinite":
         g = lqr_infinite(model.D, model.E, case.weights.Q, case.weights.R).G
-        return [tuple(map(tuple, g.tolist()))] * (steps + 1)
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(g, float), (steps + 1, 3, 6)))
     finite = lqr_finite(model.D, model.E, case.weights.Q, case.weights.R, steps * period, np.arange(steps + 1) * period)
-    return [tuple(map(tuple, g)) for g in finite.G.tolist()]
+    return np.ascontiguousarray(finite.G, dtype=float)
+
+
+def _raise_loop_failure(status: int, k: int, value: float, period: float) -> None:
+    """The NumericalError of a closed loop that stopped at period k (closed_loop's status codes)."""
+    if status == NOT_FINITE:
+        raise NumericalError(f"the attitude state became non-finite at t = {k * period:g} s", parameter="attitude")
+    if status == BUDGET_USED:
+        raise NumericalError(
+            f"the budget of {MAX_SUBSTEPS_PER_RUN} rigid-body steps was used up at t = {k * period:g} s, where the body "
+            f"turns by {value:.3g} rad per control period: the loop has lost the attitude (a shorter control_period_s keeps it)",
+            parameter="control_period_s",
+        )
+    raise NumericalError(
+        f"the attitude reached pitch = {math.degrees(value):.1f} deg at t = {k * period:g} s, where the Euler-angle LQR feedback is singular",
+        parameter="initial_euler_rad",
+    )
 
 
 def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
     """Run the closed loop of ``case`` and the linear model beside it (see the module text).
 
-    The run covers duration_s rounded down to whole control periods. About 0.09 s for the
-    Table 1 case (3000 periods, one loads evaluation per period in steady tracking); see
-    bench/bench_attitude.py. A period in which the body turns by more than
+    The run covers duration_s rounded down to whole control periods; the periods after the
+    first run compiled (:mod:`~idsice_core.models.closed_loop`). About 15 ms for the Table 1 case
+    (3000 periods, one loads evaluation per period in steady tracking); see bench/bench_attitude.py. A period in which the body turns by more than
     MAX_TURN_PER_STEP_RAD is integrated in substeps. Raises NumericalError if the attitude
     reaches pitch = +-90 deg, where the Euler-angle feedback of Eq. (31) is singular, or tumbles
     until MAX_SUBSTEPS_PER_RUN is used up (the loop has lost the attitude).
@@ -330,75 +335,27 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
         deltas = allocator.start(case.initial_deltas_rad)
     limit = case.closed_loop_iterations
 
-    x_hist, u_hist, m_hist, f_hist, r_hist, d_hist = [], [], [], [], [], []
-    iterations = converged = substeps = 0
-    predicted = None
-    atan2, asin, cos, sin = math.atan2, math.asin, math.cos, math.sin
-    for k in range(steps + 1):
-        qw, qx, qy, qz, wx, wy, wz = state
-        if not math.isfinite(qw + qx + qy + qz + wx + wy + wz):  # else NaN would pass for pitch = 90 deg below
-            raise NumericalError(f"the attitude state became non-finite at t = {k * period:g} s", parameter="attitude")
-        # L_bO entries (dynamics.dcm_from_quaternion) needed for the Euler angles, the flow and w_orb
-        l00 = qw * qw + qx * qx - qy * qy - qz * qz
-        l10 = 2 * (qx * qy - qw * qz)
-        l20 = 2 * (qx * qz + qw * qy)
-        l01 = 2 * (qx * qy + qw * qz)
-        l11 = qw * qw - qx * qx + qy * qy - qz * qz
-        l21 = 2 * (qy * qz - qw * qx)
-        l22 = qw * qw - qx * qx - qy * qy + qz * qz
-        # frames.euler_from_dcm, and dynamics.euler_rates_from_body_rate, on floats
-        roll, pitch, yaw = atan2(-l21, l22), asin(max(-1.0, min(1.0, l20))), atan2(-l10, l00)
-        rx, ry, rz = wx + w0 * l01, wy + w0 * l11, wz + w0 * l21
-        cp, sp, ct, st = cos(yaw), sin(yaw), cos(pitch), sin(pitch)
-        if ct < 1e-6:
-            raise NumericalError(
-                f"the attitude reached pitch = {math.degrees(pitch):.1f} deg at t = {k * period:g} s, where the Euler-angle LQR feedback is singular",
-                parameter="initial_euler_rad",
-            )
-        droll = (cp * rx - sp * ry) / ct
-        x = (roll, pitch, yaw, droll, sp * rx + cp * ry, rz - st * droll)
-        g0, g1, g2 = gains[k]
-        u = np.array([
-            -(g0[0] * x[0] + g0[1] * x[1] + g0[2] * x[2] + g0[3] * x[3] + g0[4] * x[4] + g0[5] * x[5]),
-            -(g1[0] * x[0] + g1[1] * x[1] + g1[2] * x[2] + g1[3] * x[3] + g1[4] * x[4] + g1[5] * x[5]),
-            -(g2[0] * x[0] + g2[1] * x[1] + g2[2] * x[2] + g2[3] * x[3] + g2[4] * x[4] + g2[5] * x[5]),
-        ])
-        r1 = np.array([-l00, -l10, -l20])  # flow r1_b = L_bO [-1, 0, 0]
-        if k < steps:
-            deltas, loads, n_iter, ok = allocator.track(u, r1, deltas, predicted, limit)
-            iterations += n_iter
-            converged += ok
-            predicted = loads
-        else:  # final sample: the held angles at the final attitude
-            loads = allocator.loads(deltas, r1)
-        x_hist.append(x)
-        u_hist.append(u)
-        m_hist.append(loads.torque_Nm)
-        f_hist.append(loads.force_N)
-        r_hist.append(r1)
-        d_hist.append(deltas)
-        if k < steps:
-            torque = loads.torque_Nm.tolist()
-            # the turn in this period: the rate now, plus what the held torque and the gravity
-            # gradient (at most spin_gg) add to it
-            spin = math.sqrt(torque[0] ** 2 + torque[1] ** 2 + torque[2] ** 2) / j_min + spin_gg
-            turn = math.sqrt(wx * wx + wy * wy + wz * wz) * period + 0.5 * spin * period * period
-            parts = 1 if turn <= MAX_TURN_PER_STEP_RAD else math.ceil(min(turn / MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN + 1.0))
-            substeps += parts
-            if substeps > MAX_SUBSTEPS_PER_RUN:
-                raise NumericalError(
-                    f"the budget of {MAX_SUBSTEPS_PER_RUN} rigid-body steps was used up at t = {k * period:g} s, where the body "
-                    f"turns by {turn:.3g} rad per control period: the loop has lost the attitude (a shorter control_period_s keeps it)",
-                    parameter="control_period_s",
-                )
-            for _ in range(parts):
-                state = _midpoint_step_floats(state, torque, period / parts, jx, jy, jz, w0, gg)
+    n2 = deltas.size
+    xs, u_arr, m_arr, f_arr, r_arr, d_arr = (np.zeros((steps + 1, width)) for width in (6, 3, 3, 3, 3, n2))
+    counters = np.zeros(3, dtype=np.int64)  # loads evaluations, tracked periods, rigid-body substeps
+    # the first period (steps >= 1) has no earlier loads to predict from: the allocator solves it outright
+    status, x, u, r1, value = observe(state, w0, gains[0])
+    if status == RUNNING:
+        deltas, loads, n_iter, ok = allocator.track(u, r1, deltas, None, limit)
+        counters[0], counters[1] = n_iter, ok
+        xs[0], u_arr[0], m_arr[0], f_arr[0], r_arr[0], d_arr[0] = x, u, loads.torque_Nm, loads.force_N, r1, deltas
+        status, state, counters[2], value = advance(state, loads.torque_Nm, period, jx, jy, jz, w0, gg, j_min, spin_gg, 0)
+    if status != RUNNING:
+        _raise_loop_failure(status, 0, value, period)
+    status, k, value = run_periods(1, steps, state, deltas, loads.torque_Nm, np.ascontiguousarray(loads.torque_jacobian), gains,
+                                   period, w0, jx, jy, jz, gg, j_min, spin_gg, limit, allocator.kernel_context,
+                                   allocator.loads_context, xs, u_arr, m_arr, f_arr, r_arr, d_arr, counters)
+    if status != RUNNING:
+        _raise_loop_failure(status, k, value, period)
+    iterations, converged = int(counters[0]), int(counters[1])
 
     t = np.arange(steps + 1) * period
-    xs = np.array(x_hist)
-    u_arr, m_arr = np.array(u_hist), np.array(m_hist)
-    d_arr = np.array(d_hist)
-    drag = np.einsum("ti,ti->t", np.array(f_hist), np.array(r_hist))
+    drag = np.einsum("ti,ti->t", f_arr, r_arr)
     energy = motor_energy(d_arr, case.motor)
     cmd_norm = np.sqrt((u_arr[:-1] ** 2).sum(axis=1))
     err_norm = np.sqrt(((m_arr[:-1] - u_arr[:-1]) ** 2).sum(axis=1))

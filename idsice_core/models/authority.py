@@ -6,6 +6,7 @@ All torques are for the nominal attitude (S_b aligned with S_o, flow along -x_b)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -57,6 +58,17 @@ def _starts(config: Configuration, axis: int, rng: np.random.Generator) -> list[
 def max_torque_numerical(config: Configuration, flow: FlowCondition, surface: SurfaceModel = SurfaceModel(), *, seed: int = 0) -> np.ndarray:
     """Largest |M| reachable on each body axis, N m, shape (3,), from the loads model.
 
+    Remembered for the last 64 designs (the inputs are frozen values): an LQR weight, the
+    gas or the solar activity moves neither the geometry nor the flow of the torque search
+    (~15 ms), and the attitude, the sizing and Fig. 14 ask for the same ones.
+    """
+    return np.array(_max_torque(config, flow, surface, seed))
+
+
+@lru_cache(maxsize=64)
+def _max_torque(config: Configuration, flow: FlowCondition, surface: SurfaceModel, seed: int) -> tuple[float, float, float]:
+    """:func:`max_torque_numerical`, computed.
+
     Maximises each torque component over the 2n element angles (bounded to [-pi, pi]) with
     L-BFGS-B on the analytic Jacobian, from the Eq. (38) configuration, its mirror and a
     few seeded random starts; by the left/right mirror symmetry max M = -min M.
@@ -75,7 +87,7 @@ def max_torque_numerical(config: Configuration, flow: FlowCondition, surface: Su
         for start in _starts(config, axis, rng):
             res = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": 200, "gtol": 1e-10})
             best[axis] = max(best[axis], -res.fun * scale)
-    return best
+    return tuple(float(v) for v in best)
 
 
 @dataclass(frozen=True)

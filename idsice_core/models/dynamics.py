@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numba import njit
 
 from ..errors import (
     ConfigurationError,
@@ -292,6 +293,7 @@ def _gg_coefficients(tensor: np.ndarray) -> tuple[float, float, float]:
     return (float(2 * tensor[0, 1, 2]), float(2 * tensor[1, 0, 2]), float(2 * tensor[2, 0, 1]))
 
 
+@njit(cache=True)
 def _derivative_floats(qw, qx, qy, qz, wx, wy, wz, mx, my, mz, jx, jy, jz, w0, gg):
     """(q', w') as 7 floats for the held control torque (mx, my, mz) plus Eq. (23).
 
@@ -313,6 +315,7 @@ def _derivative_floats(qw, qx, qy, qz, wx, wy, wz, mx, my, mz, jx, jy, jz, w0, g
     )
 
 
+@njit(cache=True)
 def _midpoint_step_floats(state, torque, dt, jx, jy, jz, w0, gg):
     """One explicit-midpoint (2nd-order Runge-Kutta) step of the rigid body, control torque held.
 

@@ -119,6 +119,25 @@ def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loa
     return Loads(force, torque, force_jac, torque_jac)
 
 
+def kernel_inputs(config, flow, surface, n_nodes=None) -> tuple:
+    """The inputs of :func:`sail_loads_unchecked` as one tuple for compiled callers
+    (:func:`idsice_core.models.allocation_kernels.loads_at`), the quadrature ladder as tables:
+    (q w l, l, y, twist limits, nodes, weights, node counts, s, Tw/T, sigma_n, sigma_t, two faces)."""
+    rungs = [(limit, nodes) for limit, nodes in _NODE_LADDER] + [(math.inf, MAX_NODES)]
+    if n_nodes is not None:
+        rungs = [(math.inf, int(n_nodes))]
+    table_nodes, table_weights = np.zeros((len(rungs), MAX_NODES)), np.zeros((len(rungs), MAX_NODES))
+    for row, (_, count) in enumerate(rungs):
+        table_nodes[row, :count], table_weights[row, :count] = _quadrature(count)
+    return (
+        flow.dynamic_pressure_Pa * config.sail_width_m * config.sail_length_m, float(config.sail_length_m),
+        np.array(config.sail_centres_y_m, float), np.array([limit for limit, _ in rungs[:-1]], float),
+        table_nodes, table_weights, np.array([count for _, count in rungs], np.int64),
+        float(flow.speed_ratio), float(flow.wall_to_gas_temperature), float(surface.sigma_n), float(surface.sigma_t),
+        bool(surface.faces == "two"),
+    )
+
+
 @njit(cache=True)
 def _loads_kernel(deltas, r1, qwl, length, y, nodes, weights, s, tw_over_t, sigma_n, sigma_t, two_faces):
     """Strip integration of Eqs. (14), (16)-(19) with the chain rule for the Jacobians.

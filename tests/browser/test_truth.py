@@ -186,8 +186,14 @@ def test_a_saturated_unstable_loop_says_so(dash):
     dash.wait_refined()
     assert dash.metric("settle_linear") == "12.0 s"  # the linear model alone settles ...
     assert dash.metric("linear_valid").startswith("does not describe the loop (180° apart)")  # ... but says nothing of the loop
+    from idsice_core.mission.evaluate import evaluate_part
+    from idsice_core.mission.scenario import load_scenario
+
+    # a tumbling loop is chaotic: its peaks are the core's own for this scenario, not literals
+    core = evaluate_part("attitude", load_scenario({"attitude": {"lqr": {"r": 1e8, "q_angle": 1e4}}}))
     commanded, realised = (float(x) for x in dash.metric("peak_torque").removesuffix(" N m").split(" / "))
-    assert commanded == pytest.approx(4.38, rel=1e-2) and realised == pytest.approx(1.18e-3, rel=1e-2)  # the core's, above
+    assert commanded == pytest.approx(core.peak_torque_Nm, rel=1e-2) and realised == pytest.approx(core.peak_torque_realised_Nm, rel=1e-2)
+    assert commanded > 100 * realised  # the command far beyond what the sails can make
     assert dash.metric("attitude_status") == "DIVERGES"
     warning = dash.metric("attitude_warning")
     assert "Saturated" in warning and "100 % of the run" in warning and "Unstable" in warning
