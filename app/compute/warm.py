@@ -1,5 +1,5 @@
 """Imported once by the worker pools' forkserver (:mod:`app.compute.workers`): the core's modules and
-one cheap evaluation (NRLMSIS, the numba ufuncs), so that every worker forked from it starts
+two cheap evaluations (NRLMSIS, the numba kernels), so that every worker forked from it starts
 warm, in milliseconds, instead of paying ~3 s on its first task."""
 
 from __future__ import annotations
@@ -15,11 +15,15 @@ import idsice_core.models.orbit  # noqa: E402, F401
 
 
 def warm_up() -> None:
-    """One baseline sizing: loads NRLMSIS and builds the numba ufuncs."""
-    from idsice_core.mission.parts import evaluate_sizing
+    """One baseline sizing and a 10 s attitude run: loads NRLMSIS and the numba kernels (the
+    closed loop's are compiled here on a fresh install, ~10 s once, and read from numba's cache
+    after), so that no worker's first task pays for them within its CPU budget."""
+    from idsice_core.mission.parts import evaluate_attitude, evaluate_sizing
     from idsice_core.mission.scenario import baseline_scenario
 
-    evaluate_sizing(baseline_scenario())
+    scenario = baseline_scenario()
+    evaluate_sizing(scenario)
+    evaluate_attitude(scenario.model_copy(update={"attitude": scenario.attitude.model_copy(update={"duration_s": 10.0})}))
 
 
 if os.environ.get("IDSICE_NO_WARM_UP") != "1":
