@@ -8,6 +8,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import idsice_core.mission.disposal  # noqa: E402, F401
 import idsice_core.mission.evaluate  # noqa: E402, F401
 import idsice_core.models.attitude  # noqa: E402, F401
 import idsice_core.models.lifetime  # noqa: E402, F401
@@ -15,15 +16,23 @@ import idsice_core.models.orbit  # noqa: E402, F401
 
 
 def warm_up() -> None:
-    """One baseline sizing and a 10 s attitude run: loads NRLMSIS and the numba kernels (the
-    closed loop's are compiled here on a fresh install, ~10 s once, and read from numba's cache
-    after), so that no worker's first task pays for them within its CPU budget."""
+    """The baseline's sizing, a 10 s attitude run, its orbit parts and four samples of its disposal
+    Monte Carlo: loads NRLMSIS and every numba kernel of the live parts (compiled here on a fresh
+    install, ~20 s once, and read from numba's cache after: ~1 s). A worker forked after it pays
+    none of that on its first task, within its CPU budget; the refine workers are replaced after
+    every long task (a disposal slice), and each replacement used to reload ~0.3 s of kernels for
+    its next orbit group or disposal plan."""
+    from idsice_core.mission.disposal import disposal_plan, slice_lifetimes
     from idsice_core.mission.parts import evaluate_attitude, evaluate_sizing
     from idsice_core.mission.scenario import baseline_scenario
+    from idsice_core.mission.shared_orbit import ORBIT_PARTS, evaluate_orbit_parts
 
     scenario = baseline_scenario()
     evaluate_sizing(scenario)
     evaluate_attitude(scenario.model_copy(update={"attitude": scenario.attitude.model_copy(update={"duration_s": 10.0})}))
+    evaluate_orbit_parts(scenario, ORBIT_PARTS)
+    few = scenario.model_copy(update={"compliance": scenario.compliance.model_copy(update={"samples": 4})})
+    slice_lifetimes(few, disposal_plan(few), 0, 4)
 
 
 if os.environ.get("IDSICE_NO_WARM_UP") != "1":

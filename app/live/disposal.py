@@ -7,7 +7,8 @@ compliance Monte Carlo's own numbers for the scenario (:mod:`idsice_core.mission
 A line ``{"seq", "stale": true}`` ends the stream once a newer scenario has arrived (its
 estimates would be for a design the page no longer shows); ``{"seq", "stale": false, "error"}``
 names a failure. The plan (the draws) and the slices of samples run in the refine workers, two
-slices at once (both cores), within the compliance part's CPU-time budget; a newer scenario
+pieces at once (both cores; the first slice in two halves: :func:`~idsice_core.mission.disposal.pieces`),
+within the compliance part's CPU-time budget; a newer scenario
 cancels the slices under way within STALE_POLL_S (their workers stopped and replaced); the final estimate
 and the plan are cached by the compliance part's inputs, so that a scenario seen before is
 answered at once. A page that goes (or aborts the request for a newer scenario) cancels the
@@ -28,7 +29,7 @@ from starlette.concurrency import run_in_threadpool
 from app.compute.pools import disposal_plan_of, disposal_slice_of
 from app.http.errors import refuse_server_files
 from idsice_core.errors import IdsiceError
-from idsice_core.mission.disposal import estimate, slices
+from idsice_core.mission.disposal import estimate, pieces
 
 from .models import DisposalIn, DisposalLineOut
 from .routes import _BODY_ERRORS, _failure, _live, _ms, _session, router
@@ -72,19 +73,19 @@ async def _estimates(live, session, fairness: str, seq: int, scenario):
     try:
         plan, _ = await live.results.get_async(
             "disposal.plan", key, lambda: live.worker.submit_disposal(fairness, disposal_plan_of, scenario))
-        bounds = iter(slices(plan.samples))
+        bounds = iter(pieces(plan.samples))
         days: list = []
         ok: list = []
 
         def launch() -> None:
-            for first, last in bounds:
-                pending.append(live.worker.submit_disposal(fairness, disposal_slice_of, scenario, plan, first, last))
+            for first, last, shown in bounds:
+                pending.append((live.worker.submit_disposal(fairness, disposal_slice_of, scenario, plan, first, last), shown))
                 return
 
         for _ in range(SLICES_IN_FLIGHT):
             launch()
         while pending:
-            head = asyncio.wrap_future(pending[0])
+            head, shown = asyncio.wrap_future(pending[0][0]), pending[0][1]
             while not head.done():  # a newer scenario stops the slices under way at once, not after them
                 await asyncio.wait([head], timeout=STALE_POLL_S)
                 if not head.done() and not session.refine_current(seq):
@@ -95,6 +96,8 @@ async def _estimates(live, session, fairness: str, seq: int, scenario):
             launch()
             days += got_days
             ok += got_ok
+            if not shown:  # the first half of the first slice: its estimate comes with the second
+                continue
             if not session.refine_current(seq):
                 yield _line({"seq": seq, "stale": True})
                 return
@@ -105,5 +108,5 @@ async def _estimates(live, session, fairness: str, seq: int, scenario):
     except (IdsiceError, ImportError, RuntimeError) as exc:
         yield _line({"seq": seq, "stale": False, "error": _failure("disposal", exc)})
     finally:
-        for future in pending:  # the page went, or a newer scenario replaced this one
+        for future, _ in pending:  # the page went, or a newer scenario replaced this one
             future.cancel()

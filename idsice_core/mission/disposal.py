@@ -17,7 +17,8 @@ part's (:mod:`idsice_core.mission.compliance`), not a second one:
 So the estimate after n samples is the compliance part's numbers for ``compliance.samples`` = n
 at the same seed, and the last (``final``) is ``POST /api/v1/compliance``'s (tests). The slices
 (:func:`slices`): FIRST_SLICE samples first (a first estimate within a second of a change on
-the baseline), then each slice as large as all before it.
+the baseline), then each slice as large as all before it; the first flies as two halves at once
+(:func:`pieces`).
 """
 
 from __future__ import annotations
@@ -68,6 +69,20 @@ def slices(samples: int, first: int = FIRST_SLICE) -> list[tuple[int, int]]:
         stop = min(samples, start + size)
         out.append((start, stop))
         start, size = stop, stop
+    return out
+
+
+def pieces(samples: int, first: int = FIRST_SLICE) -> list[tuple[int, int, bool]]:
+    """The :func:`slices` as work for two workers: (start, stop, an estimate after it). The first
+    slice is cut in two halves that fly at once, so that the first estimate (after both) comes in
+    about half the time; each later slice is one piece."""
+    out: list[tuple[int, int, bool]] = []
+    for k, (start, stop) in enumerate(slices(samples, first)):
+        middle = (start + stop) // 2
+        if k == 0 and start < middle < stop:
+            out.append((start, middle, False))
+            start = middle
+        out.append((start, stop, True))
     return out
 
 

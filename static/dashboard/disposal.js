@@ -14,7 +14,7 @@ const metric = (name) => document.querySelector(`[data-metric="${name}"]`);
 let abort = null, timer = null;
 // The stream starts this long after its scenario's refine answered (a drag's intermediate states
 // do not each start one, and stop it, on the workers).
-const SETTLE_MS = 300;
+const SETTLE_MS = 150;
 
 /** Writes text into the box name; its tooltip: the fields (one or a list) it shows, with their descriptions. */
 function set(name, text, fields) {
