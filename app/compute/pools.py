@@ -16,6 +16,13 @@ from app.compute.workers import WorkerPool
 #: took the live /update p95 to x4.5, at +10 x2.4). The study workers run at +15.
 REFINE_NICE = 10
 EVALUATE_NICE = 12
+#: The live /update's parts (sizing, the linear response, Fig. 8) run in processes of their own at
+#: this nice level: above the refines, below the server. In the server's threads they held its
+#: interpreter lock: a flood of one session's 16-sail, finite-horizon updates (~180 ms of Python
+#: each, computed back to back) kept the honest /health waiting (issue 28).
+UPDATE_NICE = 3
+#: Update worker processes: one per core, at most two; one key holds at most one of them.
+UPDATE_WORKERS = max(1, min(2, os.cpu_count() or 1))
 #: Refine worker processes: one per core, at most two; a tab may hold all of them (its parts in parallel).
 REFINE_WORKERS = max(1, min(2, os.cpu_count() or 1))
 #: Evaluation workers unless IDSICE_EVALUATE_WORKERS says otherwise: one per core, at most three.
@@ -64,17 +71,25 @@ class RefineWorker:
     disposal card's samples: a :class:`WorkerPool` of REFINE_WORKERS processes at REFINE_NICE,
     round robin across sessions (a session's parts may take every worker: they run in
     parallel), each part within ``budget_s`` CPU seconds and each of the disposal card's tasks
-    within ``compliance_budget_s``.
+    within ``compliance_budget_s``. Its second pool, of UPDATE_WORKERS processes at UPDATE_NICE,
+    computes the live /update's parts (:meth:`run_update`), one worker at most per key.
     """
 
     def __init__(self, budget_s: float | None = None, workers: int = REFINE_WORKERS, compliance_budget_s: float | None = None) -> None:
         self.budget_s = budget_s
         self.compliance_budget_s = compliance_budget_s
         self.pool = WorkerPool("refine", workers, nice=REFINE_NICE, per_key=workers)
+        self.update_pool = WorkerPool("update", UPDATE_WORKERS, nice=UPDATE_NICE, per_key=1)
 
     def start(self) -> None:
-        """Start a worker now (the forkserver's imports take ~1 s) instead of at the first refine."""
+        """Start the workers now (the forkserver's imports take ~1 s) instead of at the first change."""
+        self.update_pool.run("warm-up", os.getpid)
         self.pool.run("warm-up", os.getpid)
+
+    def run_update(self, session: str, part: str, scenario) -> object:
+        """The update part's results for ``session``'s tab (or its access key), computed in an update
+        worker within ``budget_s``; the part's error is raised here."""
+        return self.update_pool.submit(session, evaluate_part_of, part, scenario, budget_s=self.budget_s, label=part).result()
 
     def submit(self, session: str, part: str, scenario) -> Future:
         """The part's results (a core result model) for ``session``'s tab, as a Future."""
@@ -94,6 +109,7 @@ class RefineWorker:
 
     def close(self) -> None:
         self.pool.close()
+        self.update_pool.close()
 
 
 _POOL_LOCK = threading.Lock()

@@ -49,6 +49,7 @@ from fastapi.responses import JSONResponse
 from app.http.bodies import BoundedBodyRoute
 from app.http.auth import owner_id
 from app.http.errors import NOT_JSON, error_responses, field_error, refuse_server_files
+from app.compute.workers import WorkerLost
 from app.http.threads import run_in
 from app.scene.playback import (
     MODES,
@@ -58,7 +59,7 @@ from app.scene.playback import (
     playback_duration_s,
 )
 from idsice_core.errors import IdsiceError
-from idsice_core.mission.evaluate import PART_SPECS, evaluate_part, part_batches
+from idsice_core.mission.evaluate import PART_SPECS, part_batches
 
 from .models import (
     REFINE_PARTS,
@@ -172,11 +173,14 @@ def _updated(live: LiveSessions, session: LiveSession, body: UpdateIn, start: fl
     timings: dict[str, float] = {}
     results: dict = {}
     errors: dict[str, str] = {}
+    fairness = session.owner or session.session_id  # by tab, or by access key on a team server
     for part in UPDATE_PARTS:
         t0 = time.perf_counter()
         try:
-            results[part], reused = live.results.get(part, part_key(part, scenario), lambda p=part: evaluate_part(p, scenario))
-        except (IdsiceError, ImportError) as exc:
+            # in an update worker: the part's numerics never hold the server's interpreter lock
+            results[part], reused = live.results.get(part, part_key(part, scenario),
+                                                     lambda p=part: live.worker.run_update(fairness, p, scenario))
+        except (IdsiceError, ImportError, WorkerLost) as exc:
             errors[part] = _failure(part, exc)
             reused = False
         timings[part] = 0.0 if reused else _ms(t0)

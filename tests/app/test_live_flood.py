@@ -3,8 +3,8 @@
 100 connections looping one session's ``/update`` with a rising ``seq`` computed every one of
 them (379 of 380 answers were stale, computed all the same), held FastAPI's 40-thread pool,
 and ``/health`` took 39.9 s and ``GET /`` 11.4 s. A real uvicorn server in a thread; the
-core's part function is wrapped to count the computations and to hold the first one until
-the test lets it go, so the flood is certain to overlap it on any machine.
+server's call of the update workers is wrapped to count the computations and to hold the first
+one until the test lets it go, so the flood is certain to overlap it on any machine.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import pytest
 
-import app.live.routes as live_routes
 from app.server.main import create_app
 from app.settings import Settings
 from idsice_core.mission.scenario import baseline_scenario
@@ -30,20 +29,22 @@ def server(tmp_path):
     app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
     try:
         with threaded_server(app, limit_concurrency=1000) as (url, _):
-            yield url
+            yield url, app
     finally:
         app.state.live.worker.close()
 
 
 def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stalls_health(server, monkeypatch):
-    real = live_routes.evaluate_part
+    server, app = server
+    worker = app.state.live.worker
+    real = worker.run_update
     release = threading.Event()
     lock = threading.Lock()
     stats = {"sizing": 0, "running": 0, "most": 0}
 
-    def counted(part, scenario):
+    def counted(key, part, scenario):
         if part != "sizing":
-            return real(part, scenario)
+            return real(key, part, scenario)
         with lock:
             stats["sizing"] += 1
             stats["running"] += 1
@@ -52,12 +53,12 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
         try:
             if first:
                 release.wait(30)  # the first update computes until the flood is all in
-            return real(part, scenario)
+            return real(key, part, scenario)
         finally:
             with lock:
                 stats["running"] -= 1
 
-    monkeypatch.setattr(live_routes, "evaluate_part", counted)
+    monkeypatch.setattr(worker, "run_update", counted)
     base = baseline_scenario().to_json_dict()
     with httpx.Client(base_url=server, timeout=60) as http:
         session = http.post("/live/sessions").json()["session_id"]
