@@ -344,11 +344,13 @@ def simulate_attitude(case: AttitudeCase) -> AttitudeResult:
         deltas, loads, n_iter, ok = allocator.track(u, r1, deltas, None, limit)
         counters[0], counters[1] = n_iter, ok
         xs[0], u_arr[0], m_arr[0], f_arr[0], r_arr[0], d_arr[0] = x, u, loads.torque_Nm, loads.force_N, r1, deltas
-        status, state, counters[2], value = advance(state, loads.torque_Nm, period, jx, jy, jz, w0, gg, j_min, spin_gg, 0)
+        status, state, counters[2], value = advance(state, loads.torque_Nm, period, jx, jy, jz, w0, gg, j_min, spin_gg, 0,
+                                                    MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN)
     if status != RUNNING:
         _raise_loop_failure(status, 0, value, period)
     status, k, value = run_periods(1, steps, state, deltas, loads.torque_Nm, np.ascontiguousarray(loads.torque_jacobian), gains,
-                                   period, w0, jx, jy, jz, gg, j_min, spin_gg, limit, allocator.kernel_context,
+                                   period, w0, jx, jy, jz, gg, j_min, spin_gg, MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN,
+                                   limit, allocator.kernel_context,
                                    allocator.loads_context, xs, u_arr, m_arr, f_arr, r_arr, d_arr, counters)
     if status != RUNNING:
         _raise_loop_failure(status, k, value, period)

@@ -76,20 +76,21 @@ def observe(state, w0, gain):
 
 
 @njit(cache=True)
-def advance(state, torque, period, jx, jy, jz, w0, gg, j_min, spin_gg, substeps):
+def advance(state, torque, period, jx, jy, jz, w0, gg, j_min, spin_gg, substeps, max_turn, max_substeps):
     """(status, state, substeps, turn): the body over one period under the held ``torque``.
 
-    The period is split so that no substep turns the body by more than MAX_TURN_PER_STEP_RAD:
-    its turn is bounded by the rate now plus what the torque and the gravity gradient (at most
-    ``spin_gg``) add. status BUDGET_USED when the run's substeps pass MAX_SUBSTEPS_PER_RUN.
+    The period is split so that no substep turns the body by more than ``max_turn`` (rad;
+    MAX_TURN_PER_STEP_RAD): its turn is bounded by the rate now plus what the torque and the
+    gravity gradient (at most ``spin_gg``) add. status BUDGET_USED when the run's substeps pass
+    ``max_substeps`` (MAX_SUBSTEPS_PER_RUN). Both are arguments, read by the caller at each run.
     """
     wx, wy, wz = state[4], state[5], state[6]
     t0, t1, t2 = torque[0], torque[1], torque[2]
     spin = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2) / j_min + spin_gg
     turn = math.sqrt(wx * wx + wy * wy + wz * wz) * period + 0.5 * spin * period * period
-    parts = 1 if turn <= MAX_TURN_PER_STEP_RAD else int(math.ceil(min(turn / MAX_TURN_PER_STEP_RAD, MAX_SUBSTEPS_PER_RUN + 1.0)))
+    parts = 1 if turn <= max_turn else int(math.ceil(min(turn / max_turn, max_substeps + 1.0)))
     substeps += parts
-    if substeps > MAX_SUBSTEPS_PER_RUN:
+    if substeps > max_substeps:
         return BUDGET_USED, state, substeps, turn
     held = (t0, t1, t2)
     for _ in range(parts):
@@ -99,7 +100,8 @@ def advance(state, torque, period, jx, jy, jz, w0, gg, j_min, spin_gg, substeps)
 
 @njit(cache=True)
 def run_periods(k_start, steps, state, deltas, predicted_torque, predicted_jacobian, gains, period, w0, jx, jy, jz, gg,
-                j_min, spin_gg, max_iterations, ctx, lctx, x_out, u_out, m_out, f_out, r_out, d_out, counters):
+                j_min, spin_gg, max_turn, max_substeps, max_iterations, ctx, lctx, x_out, u_out, m_out, f_out, r_out, d_out,
+                counters):
     """Periods k_start..steps of the loop, written to row k of the ``*_out`` histories; the last
     (k = steps) holds the angles at the final attitude. ``predicted_*``: the loads of period
     k_start - 1 at its angles ``deltas``. counters: [loads evaluations, tracked periods, substeps].
@@ -121,7 +123,8 @@ def run_periods(k_start, steps, state, deltas, predicted_torque, predicted_jacob
             force, torque, _, _ = loads_at(deltas, r1, lctx)
         x_out[k], u_out[k], m_out[k], f_out[k], r_out[k], d_out[k] = x, u, torque, force, r1, deltas
         if k < steps:
-            status, state, counters[2], turn = advance(state, torque, period, jx, jy, jz, w0, gg, j_min, spin_gg, counters[2])
+            status, state, counters[2], turn = advance(state, torque, period, jx, jy, jz, w0, gg, j_min, spin_gg, counters[2],
+                                                       max_turn, max_substeps)
             if status != RUNNING:
                 return status, k, turn
     return RUNNING, steps, 0.0
