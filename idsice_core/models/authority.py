@@ -58,9 +58,9 @@ def _starts(config: Configuration, axis: int, rng: np.random.Generator) -> list[
 def max_torque_numerical(config: Configuration, flow: FlowCondition, surface: SurfaceModel = SurfaceModel(), *, seed: int = 0) -> np.ndarray:
     """Largest |M| reachable on each body axis, N m, shape (3,), from the loads model.
 
-    Remembered for the last 64 designs (the inputs are frozen values): an LQR weight, the
-    gas or the solar activity moves neither the geometry nor the flow of the torque search
-    (~15 ms), and the attitude, the sizing and Fig. 14 ask for the same ones.
+    Remembered for the last 64 designs (the inputs are frozen values): an LQR weight or the
+    frame's gas moves neither the geometry nor the flow of the torque search (~15-30 ms), and
+    the attitude, the sizing and Fig. 14 ask for the same ones.
     """
     return np.array(_max_torque(config, flow, surface, seed))
 
