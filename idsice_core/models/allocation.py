@@ -269,12 +269,6 @@ class Allocator:
             np.ascontiguousarray(predicted.torque_jacobian), int(max_iterations), self.kernel_context, self.loads_context)
         return deltas, Loads(force, torque, force_jac, torque_jac), iterations, ok
 
-    def _pull_step(self, previous, jacobian, torque, target) -> np.ndarray:
-        """The closed loop's first step (pull towards the operating point), with a lean path for
-        the usual case: no stuck element, no rate or angle bound within reach, no quantisation."""
-        return _kernels.pull_step(np.asarray(previous, float), np.ascontiguousarray(jacobian, float), np.asarray(torque, float),
-                                  np.asarray(target, float), self.kernel_context)
-
     def solve(self, target, flow_body, previous, *, predicted: Loads | None = None, max_iterations: int | None = None,
               polish: bool = True, start=None) -> Allocation:
         """Allocate ``target`` (3,) N m for the flow r1_b ``flow_body``.

@@ -156,17 +156,14 @@ def step_towards(deltas, jacobian, torque, target, lo, hi, pull, ctx):
         if not ok:
             break
         new = deltas + d0 + _transpose_times(jf, y)
-        outside = -np.inf
+        outside = False  # any angle beyond [lo, hi]; a NaN ends the passes, as numpy's max did
         for e in range(n2):
-            a, b = lo[e] - new[e], new[e] - hi[e]
-            v = a if a > b else b
-            if a != a or b != b:
-                v = np.nan
-            if v > outside or v != v:
-                outside = v
-            if v != v:
+            below, above = lo[e] - new[e], new[e] - hi[e]
+            if below != below or above != above:
+                outside = False
                 break
-        if not outside > 0.0:
+            outside = outside or below > 0.0 or above > 0.0
+        if not outside:
             break
         # freeze the violators at their bound; the others absorb their share
         moved = np.zeros(n2)
@@ -203,7 +200,9 @@ def step_towards(deltas, jacobian, torque, target, lo, hi, pull, ctx):
 
 @njit(cache=True)
 def pull_step(previous, jacobian, torque, target, ctx):
-    """The closed loop's first step, towards the operating point (``Allocator._pull_step``)."""
+    """The closed loop's first step of a period, with the pull towards the operating point; a lean
+    path for the usual case (no stuck element, rate limit or quantisation, and no angle bound
+    within reach), else :func:`step_towards`."""
     reference, lower, upper, plain = ctx[0], ctx[4], ctx[5], ctx[10]
     damping, max_step, bias_pull, mid, half_width = ctx[11], ctx[12], ctx[13], ctx[14], ctx[15]
     if not plain:

@@ -106,16 +106,23 @@ def sail_loads(
     return sail_loads_unchecked(config, deltas, r1, flow, surface, None if n_nodes is None else int(n_nodes))
 
 
+def _geometry_terms(config, flow) -> tuple:
+    """(q w l, l, y) of :func:`_loads_kernel`: the strips' force scale, the sail length and the sails' centres y_b."""
+    return flow.dynamic_pressure_Pa * config.sail_width_m * config.sail_length_m, config.sail_length_m, config.sail_centres_y_m
+
+
+def _surface_terms(flow, surface) -> tuple:
+    """(s, Tw/T, sigma_n, sigma_t, two faces) of :func:`_loads_kernel`: the plate law's inputs."""
+    return flow.speed_ratio, flow.wall_to_gas_temperature, surface.sigma_n, surface.sigma_t, surface.faces == "two"
+
+
 def sail_loads_unchecked(config, deltas, r1, flow, surface, n_nodes=None) -> Loads:
     """:func:`sail_loads` without input checks, for inner loops that already validated."""
     if n_nodes is None:
         n_nodes = nodes_for_twist(float(np.abs(deltas[0::2] - deltas[1::2]).max()))
     nodes, weights = _quadrature(n_nodes)
-    force, torque, force_jac, torque_jac = _loads_kernel(
-        deltas, r1, flow.dynamic_pressure_Pa * config.sail_width_m * config.sail_length_m, config.sail_length_m,
-        config.sail_centres_y_m, nodes, weights, flow.speed_ratio, flow.wall_to_gas_temperature,
-        surface.sigma_n, surface.sigma_t, surface.faces == "two",
-    )
+    force, torque, force_jac, torque_jac = _loads_kernel(deltas, r1, *_geometry_terms(config, flow), nodes, weights,
+                                                         *_surface_terms(flow, surface))
     return Loads(force, torque, force_jac, torque_jac)
 
 
@@ -123,18 +130,19 @@ def kernel_inputs(config, flow, surface, n_nodes=None) -> tuple:
     """The inputs of :func:`sail_loads_unchecked` as one tuple for compiled callers
     (:func:`idsice_core.models.allocation_kernels.loads_at`), the quadrature ladder as tables:
     (q w l, l, y, twist limits, nodes, weights, node counts, s, Tw/T, sigma_n, sigma_t, two faces)."""
-    rungs = [(limit, nodes) for limit, nodes in _NODE_LADDER] + [(math.inf, MAX_NODES)]
-    if n_nodes is not None:
+    if n_nodes is None:
+        rungs = [*_NODE_LADDER, (math.inf, MAX_NODES)]
+    else:
         rungs = [(math.inf, int(n_nodes))]
     table_nodes, table_weights = np.zeros((len(rungs), MAX_NODES)), np.zeros((len(rungs), MAX_NODES))
     for row, (_, count) in enumerate(rungs):
         table_nodes[row, :count], table_weights[row, :count] = _quadrature(count)
+    qwl, length, y = _geometry_terms(config, flow)
+    s, tw_over_t, sigma_n, sigma_t, two_faces = _surface_terms(flow, surface)
     return (
-        flow.dynamic_pressure_Pa * config.sail_width_m * config.sail_length_m, float(config.sail_length_m),
-        np.array(config.sail_centres_y_m, float), np.array([limit for limit, _ in rungs[:-1]], float),
+        float(qwl), float(length), np.array(y, float), np.array([limit for limit, _ in rungs[:-1]], float),
         table_nodes, table_weights, np.array([count for _, count in rungs], np.int64),
-        float(flow.speed_ratio), float(flow.wall_to_gas_temperature), float(surface.sigma_n), float(surface.sigma_t),
-        bool(surface.faces == "two"),
+        float(s), float(tw_over_t), float(sigma_n), float(sigma_t), bool(two_faces),
     )
 
 
