@@ -153,6 +153,8 @@ def phase(url, clients, duration_s, attacks: list[str], proc, attacker_nice: int
             "health": {"n": len(health.lat), "errors": health.errors, "p50_ms": float(np.percentile(health.lat, 50)),
                        "p95_ms": float(np.percentile(health.lat, 95))},
             "errors": sum(r["errors"] for r in table.values()) + health.errors, "attacks_sent": counts,
+            "errors_by_kind": {kind: r["errors"] for kind, r in table.items() if r["errors"]} | ({"health": health.errors} if health.errors else {}),
+            "error_messages": [e for rec in recorders for e in rec.errors][:20],
             "main_rss_mb_max": max(rss) if rss else None, "main_rss_mb_after": rss_after, "wall_s": wall}
 
 
@@ -222,9 +224,11 @@ def main(argv=None) -> int:
               f"(x{_ms(ratios['health'])}), update {_ms(attacked['update']['p50_ms'])}/{_ms(attacked['update']['p95_ms'])} ms "
               f"(x{_ms(ratios['update'])}, n {attacked['update']['n']}), refine p95 {_ms(attacked['refine']['p95_ms'])}, evaluate p95 "
               f"{_ms(attacked['evaluate']['p95_ms'])} ms (x{_ms(ratios['evaluate'])}, n {attacked['evaluate']['n']}), honest errors "
-              f"{attacked['errors']}, sent {attacked['attacks_sent']}, main RSS start {_ms(rss_start)} MB, max "
+              f"{attacked['errors']} {attacked['errors_by_kind']}, sent {attacked['attacks_sent']}, main RSS start {_ms(rss_start)} MB, max "
               f"{_ms(attacked['main_rss_mb_max'])} MB, {AFTER_S:g} s after {_ms(attacked['main_rss_mb_after'])} MB "
               f"(+{_ms(ratios['memory_mb'])}): {'met' if met else 'NOT met'}")
+        for message in attacked["error_messages"]:
+            print(f"  honest error: {message[:300]}")
     print("targets (p95 /health, /update <= 3x, /evaluate <= 5x calm, no honest errors, no lost chunk or 5xx in the races, "
           f"memory within {MEMORY_TARGET_MB:g} MB of the start): " + ("met" if met_all else "NOT met"))
     if args.json:

@@ -23,6 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.http.errors import (  # noqa: F401 - re-exported for the API's routes
     MAX_ERRORS,
+    AnsweredEarly,
     ClientGone,
     cap_errors,
     error_body,
@@ -125,6 +126,10 @@ async def _os_error(request: Request, exc: OSError) -> JSONResponse:
                                    "storage_error"), status_code=500)
 
 
+async def _answered_early(request: Request, exc: AnsweredEarly) -> Response:
+    return exc.response
+
+
 async def _client_gone(request: Request, exc: ClientGone) -> Response:
     return Response(status_code=499)  # nobody reads it: the client has gone
 
@@ -156,5 +161,6 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(BudgetExceeded, _budget)
     app.add_exception_handler(WorkerLost, _worker_lost)
     app.add_exception_handler(ClientGone, _client_gone)
+    app.add_exception_handler(AnsweredEarly, _answered_early)
     app.add_exception_handler(StorageLimit, _storage_limit)
     app.add_exception_handler(OSError, _os_error)

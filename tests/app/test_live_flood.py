@@ -93,3 +93,52 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     # the first (overtaken while it computed) and the newest computed; the 59 between were dropped unseen
     assert stats["sizing"] == 2
     assert [a["seq"] for a in answers if not a["stale"]] == [FLOOD + 1]
+
+
+def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(server, monkeypatch):
+    """The turn is taken from the body's seq alone: the overtaken updates of a flood carry a
+    scenario that is not valid (a negative sail scale) and are answered stale, not 422, since
+    their scenarios are never validated; the newest update, invalid too, gets its 422."""
+    server, app = server
+    worker = app.state.live.worker
+    real = worker.run_update
+    release, started = threading.Event(), threading.Event()
+
+    def held(key, part, scenario):
+        if part == "sizing" and not started.is_set():
+            started.set()
+            release.wait(30)  # the first update computes until the flood is all in
+        return real(key, part, scenario)
+
+    monkeypatch.setattr(worker, "run_update", held)
+    base = baseline_scenario().to_json_dict()
+    invalid = {**base, "spacecraft": {**base["spacecraft"], "sail_scale": -1.0}}
+    with httpx.Client(base_url=server, timeout=60) as http:
+        session = http.post("/live/sessions").json()["session_id"]
+
+    def update(seq: int, scenario: dict) -> httpx.Response:
+        with httpx.Client(base_url=server, timeout=60) as c:
+            return c.post(f"/live/sessions/{session}/update", json={"seq": seq, "scenario": scenario})
+
+    def latest(probe) -> int:
+        return probe.get(f"/live/sessions/{session}").json()["latest_seq"]
+
+    with ThreadPoolExecutor(FLOOD) as pool, httpx.Client(base_url=server, timeout=5) as probe:
+        first = pool.submit(update, 1, base)
+        assert started.wait(30), "the first update never computed"
+        overtaken = [pool.submit(update, seq, invalid) for seq in range(2, FLOOD)]
+        deadline = time.monotonic() + 30
+        while latest(probe) != FLOOD - 1:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        newest = pool.submit(update, FLOOD, invalid)
+        while latest(probe) != FLOOD:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        release.set()
+        answers = [f.result() for f in overtaken]
+        assert first.result().status_code == 200
+        last = newest.result()
+    assert {(a.status_code, a.json()["stale"]) for a in answers} == {(200, True)}
+    assert last.status_code == 422
+    assert last.json()["detail"][0]["loc"][:4] == ["body", "scenario", "spacecraft", "sail_scale"]
