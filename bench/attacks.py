@@ -145,6 +145,19 @@ def _tally(counts: dict, key: str) -> None:
     counts[key] = counts.get(key, 0) + 1
 
 
+def _tally_5xx(counts: dict, name: str, responses) -> None:
+    """Count the 5xx answers of ``responses`` as ``counts[name + " 5xx"]``, and each one's status and
+    error type (``name 5xx 500 storage_error``), so that a run says what failed."""
+    bad = [r for r in responses if r.status_code >= 500]
+    counts[f"{name} 5xx"] = counts.get(f"{name} 5xx", 0) + len(bad)
+    for r in bad:
+        try:
+            kind = r.json()["detail"][0].get("type", "")
+        except (ValueError, KeyError, IndexError, TypeError, AttributeError):
+            kind = r.text[:60]
+        _tally(counts, f"{name} 5xx {r.status_code} {kind}")
+
+
 def _crowd(n: int, one, stop) -> None:
     """``one()`` in ``n`` threads at once, until ``stop``."""
     for _ in range(n):
@@ -241,8 +254,8 @@ def attack_resume_race(url, stop, counts):
             stop.wait(draw.uniform(0.5, 1.3))
             http.delete(f"/api/v1/studies/{job}")
             with ThreadPoolExecutor(2) as both:
-                answers = list(both.map(lambda _: http.post(f"/api/v1/studies/{job}/resume").status_code, range(2)))
-            counts["resume_race 5xx"] = counts.get("resume_race 5xx", 0) + sum(a >= 500 for a in answers)
+                answers = list(both.map(lambda _: http.post(f"/api/v1/studies/{job}/resume"), range(2)))
+            _tally_5xx(counts, "resume_race", answers)
             deadline, status = time.monotonic() + 120, {}
             while not stop.is_set() and time.monotonic() < deadline:
                 status = http.get(f"/api/v1/studies/{job}").json()
@@ -264,8 +277,8 @@ def attack_purge_race(url, stop, counts):
             calls = [lambda: http.delete(f"/api/v1/studies/{job}", params={"purge": "true"}),
                      lambda: http.post(f"/api/v1/studies/{job}/resume"), lambda: http.post(f"/api/v1/studies/{job}/resume")]
             with ThreadPoolExecutor(3) as all_of_them:
-                answers = [r.status_code for r in all_of_them.map(lambda call: call(), calls)]
-            counts["purge_race 5xx"] = counts.get("purge_race 5xx", 0) + sum(a >= 500 for a in answers)
+                answers = list(all_of_them.map(lambda call: call(), calls))
+            _tally_5xx(counts, "purge_race", answers)
             http.delete(f"/api/v1/studies/{job}", params={"purge": "true"})
             counts["purge_race"] += 1
 

@@ -37,7 +37,7 @@ from pathlib import Path
 from app.batch.quotas import ACTIVE_STATES as _ACTIVE, check_study_quotas
 from app.storage.atomic import sweep_temporaries
 from app.batch import StudyJob, make_backend
-from app.batch.runner import JobRun
+from app.batch.runner import JobDirectoryError, JobRun
 from idsice_core.mission.study import Study
 
 logger = logging.getLogger(__name__)
@@ -135,8 +135,10 @@ class StudyJobs:
         if job is None:
             try:
                 job = StudyJob(path)
-            except FileNotFoundError:  # purged between the check and the read
-                raise KeyError(job_id) from None
+            except (FileNotFoundError, JobDirectoryError):
+                if not (path / "manifest.json").exists():  # purged between the check and the read
+                    raise KeyError(job_id) from None
+                raise
             with self._lock:
                 self._known[job_id] = job
         return job

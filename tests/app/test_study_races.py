@@ -200,3 +200,23 @@ def test_resume_of_a_done_job_is_409_and_of_a_purged_one_404(client):
     assert http.delete(url, params={"purge": "true"}).status_code == 204
     assert http.post(f"{url}/resume").status_code == 404
     assert http.delete(url, params={"purge": "true"}).status_code == 404
+
+
+def test_a_job_purged_while_it_is_read_from_disk_is_unknown_not_a_broken_directory(jobs, study, monkeypatch):
+    """The window the attack bench found (1 resume in 80 purge races answered 500): the purge
+    had forgotten the job and its rmtree removed manifest.json after the resume's check that it
+    exists, before the read. The read's error is then 'not a study job directory'; the job is
+    unknown (404), as it would have been a moment later."""
+    job_id = jobs.start(study)
+    _settled(jobs, job_id)
+    with jobs._lock:
+        jobs._known.pop(job_id)  # as a purge does before it removes the directory
+    real = app_jobs.StudyJob
+
+    def purged_meanwhile(path, *args, **kwargs):
+        (path / "manifest.json").unlink()  # the purge's rmtree, between the check and the read
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(app_jobs, "StudyJob", purged_meanwhile)
+    with pytest.raises(KeyError):
+        jobs.job(job_id)
