@@ -13,6 +13,7 @@ from app.settings import Settings
 
 from .errors import install_error_handlers
 from app.http.auth import AccessKeys, AuthGuard
+from app.http.fairness import KeyFairness
 from app.http.guard import CORS_HEADERS, CORS_METHODS, RequestGuard, allowed_hosts_for
 from .models import error_responses
 from .router import api_router
@@ -83,6 +84,7 @@ def create_api_app(settings: Settings | None = None) -> FastAPI:
                        allow_headers=list(CORS_HEADERS), expose_headers=["server-timing"])
     keys = AccessKeys.load(settings.access_keys_file) if settings.access_keys_file is not None else None
     app.state.access_keys = keys
+    app.add_middleware(KeyFairness)  # inside the key's guard: a team server's requests are held by their key
     app.add_middleware(AuthGuard, keys=keys)  # inside the request guard: a foreign Host or Origin is refused first
     app.add_middleware(RequestGuard, allowed_hosts=allowed_hosts_for(settings), cors_origins=list(settings.cors_origins),
                        max_body_bytes=settings.max_body_bytes)  # added last: the outermost layer

@@ -168,11 +168,26 @@ def client_key(request) -> str:
     live session the page names in ``X-Idsice-Session`` (one that exists); else one key for
     all anonymous clients. Never the connection: a client that opened 42 connections got 42
     shares (issue 28)."""
-    owner = getattr(request.state, "owner", None)
+    return fairness_key(request.scope, getattr(request.app.state, "live", None))
+
+
+_LIVE_SESSIONS = "/live/sessions/"
+
+
+def fairness_key(scope, live) -> str:
+    """The fairness key of an HTTP request's ASGI ``scope`` (:func:`client_key`), a live route's
+    being the session its path names; ``live``: the application's live sessions (None: none).
+    A session that does not exist is no key of its own: made-up ids share the anonymous one."""
+    owner = scope.get("state", {}).get("owner")
     if owner is not None:
         return f"key:{owner.id}"
-    session = request.headers.get(SESSION_HEADER)
-    live = getattr(request.app.state, "live", None)
-    if session and live is not None and live.get(session, None) is not None:
+    if live is None:
+        return "anonymous"
+    path = scope.get("path", "")
+    session = path[len(_LIVE_SESSIONS):].split("/", 1)[0] if path.startswith(_LIVE_SESSIONS) else None
+    if not session:
+        wanted = SESSION_HEADER.encode()
+        session = next((v.decode("latin-1") for k, v in scope.get("headers", ()) if k == wanted), None)
+    if session and live.get(session, None) is not None:
         return f"session:{session}"
     return "anonymous"

@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import pytest
 
+from app.http import fairness
 from app.server.main import create_app
 from app.settings import Settings
 from idsice_core.mission.scenario import baseline_scenario
@@ -25,7 +26,11 @@ FLOOD = 60  # more requests at once than FastAPI's shared pool has threads (40)
 
 
 @pytest.fixture
-def server(tmp_path):
+def server(tmp_path, monkeypatch):
+    # the session's turn alone, not the key's fairness, which holds a key's requests beyond its
+    # first few before they are read (tests/app/test_fairness.py): here the whole flood gets in
+    monkeypatch.setattr(fairness, "MAX_IN_FLIGHT", 10 * FLOOD)
+    monkeypatch.setattr(fairness, "BURST", 10.0 * FLOOD)
     app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
     try:
         with threaded_server(app, limit_concurrency=1000) as (url, _):
