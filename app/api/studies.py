@@ -34,6 +34,7 @@ from idsice_core.mission.study import CATALOGUE, STUDY_LIMITS, Study, study_json
 
 from app.http.bodies import BoundedBodyRoute
 from .deps import app_member
+from .download_cache import DownloadCache
 from .errors import field_error
 from .models import (
     NOT_JSON,
@@ -163,20 +164,33 @@ def study_results(
     Every format is streamed chunk by chunk from the job's files (a chunk's rows at a time in
     memory, encoded in a thread of the ``downloads`` pool, :mod:`app.http.threads`): a
     100,000-case study is never built whole, and 100 downloads at once hold 4 threads, not the
-    server's shared pool.
+    server's shared pool. A done job's answer is encoded once, then sent from memory
+    (:mod:`app.api.download_cache`).
     """
     job = _job_or_404(jobs, job_id, request)
     state = job.status().get("state")
     columns = job.study.columns()
+    cache = app_member(request, "download_cache", lambda settings: DownloadCache())
+    key = (job_id, format, offset, limit)
+
+    def answer(pieces, media_type: str, headers: dict):
+        """The encoded rows: from memory if a done job's were encoded before, else streamed (and kept, if done)."""
+        headers = {**headers, "X-Study-State": str(state)}
+        if state != "done":
+            return StreamingResponse(iterate_in(request.app, "downloads", pieces), media_type=media_type, headers=headers)
+        kept = cache.get(key)
+        if kept is not None:
+            return Response(kept, media_type=media_type, headers=headers)
+        return StreamingResponse(iterate_in(request.app, "downloads", cache.kept(pieces, key)), media_type=media_type,
+                                 headers=headers)
+
     if format == "csv":
         def text():
             yield csv_text(columns, [])
             for rows in job.row_batches(offset, limit):
                 yield csv_text(columns, rows).split("\n", 1)[1]
 
-        return StreamingResponse(iterate_in(request.app, "downloads", text()), media_type="text/csv", headers={
-            "Content-Disposition": f'attachment; filename="study-{job_id[:12]}.csv"', "X-Study-State": str(state),
-        })
+        return answer(text(), "text/csv", {"Content-Disposition": f'attachment; filename="study-{job_id[:12]}.csv"'})
     limit = JSON_ROWS_DEFAULT if limit is None else limit
     finished = sum(len(job.chunk_indices(k)) for k in job.finished_chunks())  # rows written so far
 
@@ -192,8 +206,7 @@ def study_results(
             for rows in job.row_batches(offset, limit):
                 yield "".join(cells(r) + "\n" for r in rows)
 
-        return StreamingResponse(iterate_in(request.app, "downloads", lines()), media_type="application/x-ndjson",
-                                 headers={"X-Study-State": str(state)})
+        return answer(lines(), "application/x-ndjson", {})
 
     def document():
         yield json.dumps({"id": job_id, "state": state, "n_cases": job.n_cases, "offset": offset, "columns": columns})[:-1]
@@ -206,8 +219,7 @@ def study_results(
         yield f'],"next_offset":{json.dumps(next_offset(sent))}}}'
 
     # The shape is StudyResultsOut (documented above), written as it streams.
-    return StreamingResponse(iterate_in(request.app, "downloads", document()), media_type="application/json",
-                             headers={"X-Study-State": str(state)})
+    return answer(document(), "application/json", {})
 
 
 @router.delete("/{job_id}", response_model=StudyJobOut,
@@ -221,6 +233,9 @@ def cancel_study(
     try:
         if purge:
             jobs.purge(job_id)
+            cache = getattr(request.app.state, "download_cache", None)
+            if cache is not None:
+                cache.forget(job_id)
             return Response(status_code=status.HTTP_204_NO_CONTENT)
         jobs.cancel(job_id)
     except KeyError:  # purged by another request meanwhile

@@ -315,3 +315,24 @@ def test_a_job_survives_its_client_disconnecting(live_server):
         assert status["state"] == "done" and status["n_done"] == 4 and status["n_failed"] == 2
         rows = http.get(f"{url}/results").json()["rows"]
         assert len(rows) == 4 and rows[0][1] == "ok" and rows[0][5] > 3600.0
+
+
+def test_a_done_job_s_results_are_encoded_once_and_every_download_is_the_same(client, monkeypatch):
+    """Issue 28's downloads attack: a done job's answer is kept encoded; the next downloads of
+    the same rows read no chunk file and are byte for byte the first; other rows, and a purged
+    job (404), are not served from memory."""
+    job = client.post("/api/v1/studies", json=STUDY).json()
+    assert wait_for(lambda: client.get(job["urls"]["status"]).json(), finished)["state"] == "done"
+    reads = []
+    real = StudyJob.read_chunk
+    monkeypatch.setattr(StudyJob, "read_chunk", lambda self, chunk_id: reads.append(chunk_id) or real(self, chunk_id))
+    first = {fmt: client.get(job["urls"]["results"], params={"format": fmt}).content for fmt in ("csv", "ndjson", "json")}
+    read_first = len(reads)
+    again = {fmt: client.get(job["urls"]["results"], params={"format": fmt}).content for fmt in ("csv", "ndjson", "json")}
+    assert read_first > 0 and len(reads) == read_first  # the second round read nothing from disk
+    assert again == first
+    page = client.get(job["urls"]["results"], params={"format": "csv", "offset": 2})
+    assert len(reads) > read_first and [int(x["case"]) for x in csv.DictReader(io.StringIO(page.text))] == [2, 3]
+    assert client.delete(job["urls"]["status"], params={"purge": "true"}).status_code == 204
+    assert client.get(job["urls"]["results"], params={"format": "csv"}).status_code == 404
+    assert not client.app.state.download_cache._items  # the purged job's answers forgotten
