@@ -20,6 +20,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from app.http.errors import (  # noqa: F401 - re-exported for the API's routes
     MAX_ERRORS,
@@ -130,7 +131,7 @@ async def _answered_early(request: Request, exc: AnsweredEarly) -> Response:
     return exc.response
 
 
-async def _client_gone(request: Request, exc: ClientGone) -> Response:
+async def _client_gone(request: Request, exc: ClientGone | ClientDisconnect) -> Response:
     return Response(status_code=499)  # nobody reads it: the client has gone
 
 
@@ -161,6 +162,8 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(BudgetExceeded, _budget)
     app.add_exception_handler(WorkerLost, _worker_lost)
     app.add_exception_handler(ClientGone, _client_gone)
+    # a client gone while its request waited its turn (app.http.fairness): nobody to answer, nothing to log
+    app.add_exception_handler(ClientDisconnect, _client_gone)
     app.add_exception_handler(AnsweredEarly, _answered_early)
     app.add_exception_handler(StorageLimit, _storage_limit)
     app.add_exception_handler(OSError, _os_error)

@@ -209,3 +209,29 @@ def _middlewares(app):
     while layer is not None:
         yield layer
         layer = getattr(layer, "app", None)
+
+
+def test_a_client_gone_while_its_request_was_held_is_answered_quietly(tmp_path, caplog):
+    """A held request whose client hung up meanwhile (the attack bench's slow de-orbits, sent
+    again every 10 s) finds no body to read: a 499 that nobody reads, not a 500 and a traceback
+    in the log for each (197 in 50 s of the bench)."""
+    app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
+    sent = []
+
+    async def receive():
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        sent.append(message)
+
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
+             "path": "/api/v1/evaluate", "raw_path": b"/api/v1/evaluate", "query_string": b"", "root_path": "",
+             "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"), (b"content-length", b"100")],
+             "client": ("127.0.0.1", 5000), "server": ("127.0.0.1", 8000)}
+    try:
+        with caplog.at_level("ERROR"):
+            asyncio.run(app(scope, receive, send))
+    finally:
+        app.state.live.worker.close()
+    assert sent[0]["type"] == "http.response.start" and sent[0]["status"] == 499
+    assert not [r for r in caplog.records if r.levelname == "ERROR"]
