@@ -159,11 +159,11 @@ def test_one_session_s_40_connections_are_served_a_few_at_a_time_while_others_go
     real = worker.run_update
     release, started = threading.Event(), threading.Event()
 
-    def held(key, part, scenario):
+    def held(key, part, scenario, *rest):
         if part == "sizing" and not started.is_set():
             started.set()
             release.wait(30)
-        return real(key, part, scenario)
+        return real(key, part, scenario, *rest)
 
     monkeypatch.setattr(worker, "run_update", held)
     from idsice_core.mission.scenario import baseline_scenario

@@ -47,10 +47,13 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     lock = threading.Lock()
     stats = {"sizing": 0, "running": 0, "most": 0}
 
-    def counted(key, part, scenario):
+    demoted = []
+
+    def counted(key, part, scenario, *rest):
         if part != "sizing":
-            return real(key, part, scenario)
+            return real(key, part, scenario, *rest)
         with lock:
+            demoted.append(bool(rest and rest[0]))
             stats["sizing"] += 1
             stats["running"] += 1
             stats["most"] = max(stats["most"], stats["running"])
@@ -58,7 +61,7 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
         try:
             if first:
                 release.wait(30)  # the first update computes until the flood is all in
-            return real(key, part, scenario)
+            return real(key, part, scenario, *rest)
         finally:
             with lock:
                 stats["running"] -= 1
@@ -98,6 +101,8 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     # the first (overtaken while it computed) and the newest computed; the 59 between were dropped unseen
     assert stats["sizing"] == 2
     assert [a["seq"] for a in answers if not a["stale"]] == [FLOOD + 1]
+    # the first, overtaken while it computed, marks the session as sending ahead: the newest is computed demoted
+    assert demoted == [False, True]
 
 
 def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(server, monkeypatch):
@@ -109,11 +114,11 @@ def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(
     real = worker.run_update
     release, started = threading.Event(), threading.Event()
 
-    def held(key, part, scenario):
+    def held(key, part, scenario, *rest):
         if part == "sizing" and not started.is_set():
             started.set()
             release.wait(30)  # the first update computes until the flood is all in
-        return real(key, part, scenario)
+        return real(key, part, scenario, *rest)
 
     monkeypatch.setattr(worker, "run_update", held)
     base = baseline_scenario().to_json_dict()
