@@ -134,7 +134,17 @@ def nrlmsis(
 
 
 def _calculate(time_ns, longitude_rad, latitude_rad, altitude_m, f107, f107a, aps, storm_time: bool) -> np.ndarray:
-    """pymsis at flat points (n,) (``aps`` (n, 7)), its output (n, 11) as float."""
+    """pymsis at flat points (n,) (``time_ns`` datetime64, ``aps`` (n, 7)), its output (n, 11) as
+    float: :func:`_calculate_pymsis`'s numbers, with the inputs built in one compiled pass
+    (:mod:`.atmosphere_kernels`)."""
+    from .atmosphere_kernels import calculate
+
+    ns = np.asarray(time_ns).astype("datetime64[ns]").view(np.int64)
+    return calculate(ns, longitude_rad, latitude_rad, altitude_m, f107, f107a, aps, storm_time)
+
+
+def _calculate_pymsis(time_ns, longitude_rad, latitude_rad, altitude_m, f107, f107a, aps, storm_time: bool) -> np.ndarray:
+    """pymsis at flat points (n,) through ``pymsis.calculate``: the reference of :func:`_calculate`."""
     import pymsis
 
     kwargs = {"geomagnetic_activity": -1} if storm_time else {}

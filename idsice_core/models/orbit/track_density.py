@@ -13,6 +13,8 @@ from .. import atmosphere as _atmosphere
 from ..environment import DEFAULT_EPOCH
 from ..space_weather import CaseIndices, SpaceWeather
 from .epoch import _geodetic_up, geodetic_from_cylindrical, gmst_rad, parse_epoch
+from .. import atmosphere_kernels as _msis
+from ..atmosphere_kernels import stencil_table
 from .kernels import _interpolate_terms
 
 AtmosphereName = Literal["nrlmsis2.1", "exponential"]
@@ -113,24 +115,46 @@ class TrackDensity:
             log_rho = np.log(_atmosphere.exponential_density(clipped.ravel())).reshape(clipped.shape)
         else:
             per_point = np.asarray(cases).reshape(np.shape(cases) + (1,) * (np.ndim(t) - np.ndim(cases)))
-            theta = self.theta0[per_point] + OMEGA_EARTH * t
-            lon = np.mod(right_ascension - theta + np.pi, 2.0 * np.pi) - np.pi
-            when = (self.epochs_ns[per_point] + np.round(t * 1e9).astype(np.int64)).astype("datetime64[ns]")
             if span is None:
                 f107, f107a, ap = self.indices(cases, t)
                 history = self.indices.ap_history(cases, t)
             else:
                 f107, f107a, ap = self.indices.span_means(cases, t, *span)
                 history = self.indices.span_ap_history(cases, *span)
-            shape, q = heights.shape, heights.shape[-1]
-            # the points' columns, each repeated for the q heights above them (NRLMSIS reuses its
-            # horizontal terms for consecutive points at one place and time: the q cost about one)
-            columns = [np.repeat(_as_shape(x, shape[:-1]).ravel(), q) for x in (lat, lon, when, f107, f107a, ap)]
-            flat_history = None if history is None else np.repeat(np.broadcast_to(history, shape[:-1] + (7,)).reshape(-1, 7), q, axis=0)
-            density = _atmosphere.nrlmsis_density_unchecked(clipped.ravel(), *columns, ap_history=flat_history)
-            log_rho = np.log(density).reshape(shape)
+            log_rho = self._nrlmsis_log_density(per_point, lat, right_ascension, t, clipped, f107, f107a, ap, history)
         # above the model's top, continue with a constant scale height
         return log_rho - np.maximum(heights - ATMOSPHERE_TOP_M, 0.0) / TOP_SCALE_HEIGHT_M
+
+    def _nrlmsis_log_density(self, per_point, lat, right_ascension, t, clipped, f107, f107a, ap, history) -> np.ndarray:
+        """log(rho) of NRLMSIS at the clipped geodetic heights (..., q) above the points (...): the
+        input table in one compiled pass (:func:`.atmosphere_kernels.stencil_table`), the points'
+        columns each repeated for the q heights above them (NRLMSIS reuses its horizontal terms
+        for consecutive points at one place and time: the q cost about one)."""
+        shape, q = clipped.shape, clipped.shape[-1]
+        flat = shape[:-1]
+        def column(x, dtype=float):
+            return _msis.owned(_as_shape(x, flat), dtype).ravel()
+
+        columns = [column(x) for x in (lat, right_ascension, t, f107, f107a)]
+        theta0, epochs = column(self.theta0[per_point]), column(self.epochs_ns[per_point], np.int64)
+        n = columns[0].size
+        if history is None:
+            aps = np.repeat(column(ap).reshape(n, 1), 7, axis=1)
+        else:
+            aps = _msis.owned(np.broadcast_to(history, flat + (7,))).reshape(n, 7)
+        table, finite = stencil_table(columns[0], columns[1], columns[2], theta0, epochs,
+                                      _msis.owned(clipped).reshape(n, q), columns[3], columns[4], aps, OMEGA_EARTH)
+        out = _msis.run_table(table, history is not None) if finite else None
+        if out is None:  # pymsis's own road (its error for a non-finite input)
+            lon = np.mod(columns[1] - (theta0 + OMEGA_EARTH * columns[2]) + np.pi, 2.0 * np.pi) - np.pi
+            when = (epochs + np.round(columns[2] * 1e9).astype(np.int64)).astype("datetime64[ns]")
+            point_columns = [np.repeat(x, q) for x in (columns[0], lon, when, columns[3], columns[4], aps[:, 0])]
+            density = _atmosphere.nrlmsis_density_unchecked(clipped.ravel(), *point_columns,
+                                                            ap_history=None if history is None else np.repeat(aps, q, axis=0))
+        else:
+            density = out[:, 0].astype(float)
+            density = np.where(_atmosphere._valid_states(density, out[:, 10].astype(float)), density, np.nan)
+        return np.log(density).reshape(shape)
 
     @staticmethod
     def vacuum(r: np.ndarray):
