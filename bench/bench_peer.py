@@ -18,7 +18,9 @@ stop                        the 100 km crossing, interpolated           the firs
 
 Each repeat runs IDSICE, then Basilisk, then IDSICE..., each timed warm (its imports and first
 run done before), so both see the same load; the ratio is the median of Basilisk's times over
-the median of IDSICE's. Also printed: where IDSICE's time goes in one de-orbit (NRLMSIS calls
+the median of IDSICE's, in wall time and in CPU time (``time.process_time``: on a shared machine
+Basilisk's quarter-second runs are preempted more often than IDSICE's milliseconds, and the wall
+ratio moved from 15x to 31x between two runs of the same code; the CPU ratio is the steady one). Also printed: where IDSICE's time goes in one de-orbit (NRLMSIS calls
 and points, steps, the rest), and both re-entry times.
 
 Basilisk is an optional dependency (``pip install .[peer]``, the ``bsk`` package), never needed
@@ -137,26 +139,27 @@ class BasiliskDeorbit:
 
 def idsice_profile() -> str:
     """Where one IDSICE de-orbit's time goes: NRLMSIS calls and points (pymsis, as the propagator calls it), steps, the rest."""
-    from idsice_core.models import atmosphere
+    from idsice_core.models import atmosphere_kernels
 
     calls, points, msis_s = [0], [0], [0.0]
-    original = atmosphere._calculate
+    original = atmosphere_kernels.run_table  # every NRLMSIS call of the propagator (pymsis's Fortran routine)
 
-    def counted(time_ns, *args, **kwargs):
+    def counted(table, *args, **kwargs):
         start = time.perf_counter()
-        out = original(time_ns, *args, **kwargs)
+        out = original(table, *args, **kwargs)
         msis_s[0] += time.perf_counter() - start
         calls[0] += 1
-        points[0] += int(np.size(time_ns))
+        points[0] += int(table.shape[1])
         return out
 
-    atmosphere._calculate = counted
+    idsice_deorbit()  # warm again after Basilisk's run
+    atmosphere_kernels.run_table = counted
     try:
         start = time.perf_counter()
         result = orbit.propagate_deorbit(orbit.paper_table3_case())
         total = time.perf_counter() - start
     finally:
-        atmosphere._calculate = original
+        atmosphere_kernels.run_table = original
     return (f"IDSICE, one de-orbit: {1e3 * total:.1f} ms, {result.n_steps} steps; NRLMSIS {calls[0]} calls, {points[0]} points, "
             f"{1e3 * msis_s[0]:.1f} ms ({100 * msis_s[0] / total:.0f} %); the rest (collocation, Python) {1e3 * (total - msis_s[0]):.1f} ms")
 
@@ -173,16 +176,21 @@ def main() -> int:
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     ours, theirs = idsice_deorbit(), peer.run()  # warm: imports, caches, the first run
     times: dict[str, list[float]] = {"idsice": [], "basilisk": []}
+    cpu: dict[str, list[float]] = {"idsice": [], "basilisk": []}
     for _ in range(args.repeats):
         for name, run in (("idsice", idsice_deorbit), ("basilisk", peer.run)):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             run()
             times[name].append(time.perf_counter() - start)
+            cpu[name].append(time.process_time() - start_cpu)
     median = {name: statistics.median(v) for name, v in times.items()}
+    median_cpu = {name: statistics.median(v) for name, v in cpu.items()}
     print(f"re-entry: IDSICE {ours / 3600:.3f} h, Basilisk {theirs / 3600:.3f} h")
     for name, v in times.items():
-        print(f"{name:9s} median {1e3 * median[name]:8.1f} ms   min {1e3 * min(v):8.1f} ms   ({args.repeats} warm runs, alternating)")
-    print(f"ratio (Basilisk / IDSICE, medians): {median['basilisk'] / median['idsice']:.1f}x")
+        print(f"{name:9s} median {1e3 * median[name]:8.1f} ms   min {1e3 * min(v):8.1f} ms   CPU median {1e3 * median_cpu[name]:8.1f} ms"
+              f"   ({args.repeats} warm runs, alternating)")
+    print(f"ratio (Basilisk / IDSICE, medians): {median['basilisk'] / median['idsice']:.1f}x wall, "
+          f"{median_cpu['basilisk'] / median_cpu['idsice']:.1f}x CPU")
     print(idsice_profile())
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0

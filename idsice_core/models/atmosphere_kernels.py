@@ -132,6 +132,18 @@ def run_table(table: np.ndarray, storm_time: bool) -> np.ndarray | None:
 
 
 @njit(cache=True)
+def longitude_and_time(right_ascension_rad, theta0_rad, omega, t_s, epoch_ns):
+    """Longitude, rad, in [-pi, pi) of a point of right ascension ``right_ascension_rad`` at ``t_s``
+    after an epoch of sidereal angle ``theta0_rad`` (the Earth turning at ``omega``, rad/s), as
+    ``np.mod(ra - theta + pi, 2 pi) - pi``; and its time, int64 ns, epoch + round(t 1e9)."""
+    two_pi = 2.0 * math.pi
+    rem = np.fmod(right_ascension_rad - (theta0_rad + omega * t_s) + math.pi, two_pi)  # numpy's float mod:
+    if rem != 0.0 and rem < 0.0:  # fmod, moved to the divisor's sign
+        rem += two_pi
+    return rem - math.pi, epoch_ns + np.int64(np.rint(t_s * 1e9))
+
+
+@njit(cache=True)
 def stencil_table(latitude_rad, right_ascension_rad, t_s, theta0_rad, epoch_ns, heights_m, f107, f107a, aps, omega):
     """The input table (14, n q) of :func:`msis_table` for n points (each (n,)) at q clipped
     geodetic heights each (``heights_m`` (n, q)), point by point q rows in turn: the longitude
@@ -141,14 +153,8 @@ def stencil_table(latitude_rad, right_ascension_rad, t_s, theta0_rad, epoch_ns, 
     n, q = heights_m.shape
     table = np.empty((14, n * q), np.float32)
     finite = True
-    two_pi = 2.0 * math.pi
     for k in range(n):
-        x = right_ascension_rad[k] - (theta0_rad[k] + omega * t_s[k]) + math.pi
-        rem = np.fmod(x, two_pi)  # numpy's float mod: fmod, moved to the divisor's sign
-        if rem != 0.0 and rem < 0.0:
-            rem += two_pi
-        lon = rem - math.pi
-        ns = epoch_ns[k] + np.int64(np.rint(t_s[k] * 1e9))
+        lon, ns = longitude_and_time(right_ascension_rad[k], theta0_rad[k], omega, t_s[k], epoch_ns[k])
         for j in range(q):
             finite &= _fill(table, k * q + j, ns, lon, latitude_rad[k], heights_m[k, j], f107[k], f107a[k], aps, k)
     return table, finite

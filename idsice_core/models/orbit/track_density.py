@@ -12,10 +12,10 @@ from ...errors import OrbitError
 from .. import atmosphere as _atmosphere
 from ..environment import DEFAULT_EPOCH
 from ..space_weather import CaseIndices, SpaceWeather
-from .epoch import _geodetic_up, geodetic_from_cylindrical, gmst_rad, parse_epoch
+from .epoch import gmst_rad, parse_epoch
 from .. import atmosphere_kernels as _msis
 from ..atmosphere_kernels import stencil_table
-from .kernels import _interpolate_terms
+from .kernels import _interpolate_terms, nrlmsis_stencil, stencil_log_density, track_points
 
 AtmosphereName = Literal["nrlmsis2.1", "exponential"]
 ATMOSPHERES = ("nrlmsis2.1", "exponential")
@@ -79,11 +79,12 @@ class TrackDensity:
         slope (a straight line in log(rho) through their value): p + 2 NRLMSIS points per case
         instead of 3 p.
         """
-        rho_xy = np.hypot(r[..., 0], r[..., 1])
-        lat, alt = geodetic_from_cylindrical(rho_xy, r[..., 2])
-        right_ascension = np.arctan2(r[..., 1], r[..., 0])
-        up = _geodetic_up(lat, right_ascension)
         p = r.shape[1]
+        if self.model == "nrlmsis2.1" and (not self.last_node_only or p == 1):
+            compiled = self._nrlmsis_stencil(cases, r, t)
+            if compiled is not None:
+                return compiled
+        lat, alt, right_ascension, up = track_points(np.ascontiguousarray(r, float))
         if not self.last_node_only or p == 1:
             heights = alt[..., None] + self.offsets  # (k, p, 3)
             return r.copy(), up, alt, self.log_density(cases, lat, right_ascension, t, heights)
@@ -98,6 +99,27 @@ class TrackDensity:
         half_rise = 0.5 * (above - below)[:, None]  # the last point's slope times the offset
         log_rho = np.stack([centre - half_rise, centre, centre + half_rise], axis=-1)
         log_rho[:, -1, 0], log_rho[:, -1, 2] = below, above
+        return r.copy(), up, alt, log_rho
+
+    def _nrlmsis_stencil(self, cases, r, t):
+        """:meth:`evaluate` of NRLMSIS at every point's three heights, in two compiled passes around
+        the Fortran routine (:func:`.kernels.nrlmsis_stencil`, :func:`.kernels.stencil_log_density`):
+        the numpy road's numbers; None where that road must run (a non-finite input, or a pymsis
+        without the internals), so that it gives its own result or error."""
+        cases = np.asarray(cases)
+        t = np.asarray(t, float)
+        f107, f107a, ap = self.indices(cases, t)
+        history = self.indices.ap_history(cases, t)
+        shape = t.shape
+        aps = (np.repeat(_msis.owned(_as_shape(ap, shape))[..., None], 7, axis=-1) if history is None
+               else _msis.owned(np.broadcast_to(history, shape + (7,))))
+        lat, alt, up, heights, table, finite = nrlmsis_stencil(
+            _msis.owned(r), _msis.owned(t), self.theta0[cases], self.epochs_ns[cases], self.offsets,
+            _msis.owned(_as_shape(f107, shape)), _msis.owned(_as_shape(f107a, shape)), aps, OMEGA_EARTH, ATMOSPHERE_TOP_M)
+        out = _msis.run_table(table, history is not None) if finite else None
+        if out is None:
+            return None
+        log_rho = stencil_log_density(out, heights, _atmosphere.MSIS_MAX_TEMPERATURE_K, ATMOSPHERE_TOP_M, TOP_SCALE_HEIGHT_M)
         return r.copy(), up, alt, log_rho
 
     def log_density(self, cases: np.ndarray, lat: np.ndarray, right_ascension: np.ndarray, t: np.ndarray,
