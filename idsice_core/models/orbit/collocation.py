@@ -114,6 +114,15 @@ class _Nodes:
         self.velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
         self.newton: np.ndarray | None = None
 
+    @classmethod
+    def of_arrays(cls, col: _Collocation, h, t, base, big_f, positions, velocities) -> "_Nodes":
+        """Nodes whose arrays were computed together (:func:`.kernels.predictor_start`)."""
+        nodes = cls.__new__(cls)
+        nodes.col, nodes.h, nodes.t, nodes.base, nodes.big_f = col, h, t, base, big_f
+        nodes.h2 = (h * h)[:, None, None]
+        nodes.positions, nodes.velocities, nodes.newton = positions, velocities, None
+        return nodes
+
     def reset(self, where: np.ndarray, v0: np.ndarray) -> None:
         """Straight-line nodes with F = 0 where the iteration diverged: the arrays stay
         finite, and those steps are redone shorter."""

@@ -1,18 +1,22 @@
 """Compiled inner loops of the Gauss-Legendre collocation (numba, ``cache=True``).
 
 The propagator (:mod:`.propagator`) drives the steps; these kernels do, for the steps still
-iterating, what a few hundred small numpy operations a step did before: the simplified-Newton
-iterations of the predictor and of the corrector (forces at the nodes, the residual, the
-Newton move, the convergence tests), the density at the nodes from their stencil, the Newton
-matrix and the first crossing of the end altitude. Each works row by row on the arrays of the
-batch (a step's iterates do not depend on the other steps), in place where it updates the
-nodes, with the same arithmetic as the numpy code it replaced: the forces and the geodetic
-altitude are the very functions of :mod:`.forces` and :mod:`.epoch`, compiled; the sums of the
-matrix products run in another order, which moves the results by rounding only. Measured against
-the numpy code (2026-12-25, bench/README.md): the Table 3 re-entry by 1.4e-15 relative, twelve
-Table 3 masses of 1.5-40 kg by at most 1.7e-14, the re-entry spread by 1.4e-15, the 1000 lifetimes
-of the compliance baseline by at most 6e-15; the kernels against that arithmetic:
-``tests/core/models/test_orbit_kernels.py``; the golden baseline to 1e-9: ``tests/core/mission/test_golden.py``.
+iterating, what a few hundred small numpy operations a step did before: the predictor's start
+(the guessed drag, the nodes, the Newton matrix) and its simplified-Newton iterations, the
+corrector's sweeps between NRLMSIS calls (forces at the nodes, the residual, the Newton move,
+the convergence tests, the density at the nodes from their stencil), the Newton matrix and the
+first crossing of the end altitude. Each works row by row on the arrays of the batch (a step's
+iterates do not depend on the other steps), in place where it updates the nodes, with the same
+arithmetic as the numpy code it replaced: the forces and the geodetic altitude are the very
+functions of :mod:`.forces` and :mod:`.epoch`, compiled; the sums of the matrix products run in
+another order, which moves the results by rounding only. Measured against the numpy code
+(2026-12-25, bench/README.md): the Table 3 re-entry by 1.4e-15 relative, twelve Table 3 masses
+of 1.5-40 kg by at most 1.7e-14, the re-entry spread by 1.4e-15, the 1000 lifetimes of the
+compliance baseline by at most 6e-15; compiling the predictor's start and the corrector's sweeps
+(issue 26) moved them again by rounding: the Table 3 re-entry by 1.9e-15, five masses of 1.5-40 kg
+by at most 2.0e-14, the spread by 3.2e-15, the 1000 compliance lifetimes by at most 8.3e-15. The
+kernels against that arithmetic: ``tests/core/models/test_orbit_kernels.py``; the golden baseline
+to 1e-9: ``tests/core/mission/test_golden.py``.
 """
 
 from __future__ import annotations
@@ -23,7 +27,6 @@ import numpy as np
 from numba import njit
 
 from ...constants import MU_EARTH
-from ..atmosphere_kernels import _fill, longitude_and_time
 from .elements import kepler_point
 from .epoch import geodetic_point
 from .forces import air_point, drag_point, gravity_point
@@ -319,67 +322,79 @@ def drag_share(positions, velocities, rho, bc, corotating, scale_height_m, h, sp
 
 
 @njit(cache=True)
-def track_points(r):
-    """Geodetic latitude (rad), altitude (m), right ascension (rad), each (k, p), and the local
-    geodetic vertical (k, p, 3) of ECI points ``r`` (k, p, 3): in one pass what
-    :func:`.epoch.geodetic_from_cylindrical`, ``np.arctan2`` and :func:`.epoch._geodetic_up`
-    give (the same functions of the same floats)."""
-    k_rows, p = r.shape[0], r.shape[1]
-    lat = np.empty((k_rows, p))
-    alt = np.empty((k_rows, p))
-    ra = np.empty((k_rows, p))
-    up = np.empty((k_rows, p, 3))
-    for i in range(k_rows):
-        for j in range(p):
-            x, y = r[i, j, 0], r[i, j, 1]
-            lat[i, j], alt[i, j] = geodetic_point(math.hypot(x, y), r[i, j, 2])
-            ra[i, j] = math.atan2(y, x)
-            cl = math.cos(lat[i, j])
-            up[i, j, 0] = cl * math.cos(ra[i, j])
-            up[i, j, 1] = cl * math.sin(ra[i, j])
-            up[i, j, 2] = math.sin(lat[i, j])
-    return lat, alt, ra, up
+def predictor_start(r0, v0, t0, h, c, abar, a, rho_last, alt_last, scale_height_m, bc, corotating, include_j2):
+    """The predictor's start for steps from r0, v0 (m, 3) at t0 of length h (m,): the forces of
+    :func:`guessed_drag`'s two-body arcs (gravity + the guessed drag) at the nodes, and the nodes
+    they give, :class:`.collocation._Nodes`' arrays (times t, base, F, positions, velocities);
+    the guessed drag (m, s, 3) and the simplified-Newton matrices (m, 3s, 3s) before inversion
+    (:func:`newton_matrices` with the guessed density, the radial vertical and the last scale height)."""
+    m, s = r0.shape[0], c.size
+    kepler, rho, drag = guessed_drag(r0, v0, h, c, rho_last, alt_last, scale_height_m, bc, corotating)
+    t = np.empty((m, s))
+    base = np.empty((m, s, 3))
+    big_f = np.empty((m, s, 3))
+    positions = np.empty((m, s, 3))
+    velocities = np.empty((m, s, 3))
+    up = np.empty((m, s, 3))
+    heights = np.empty((m, s))
+    for i in range(m):
+        for j in range(s):
+            gx, gy, gz = gravity_point(kepler[i, j, 0], kepler[i, j, 1], kepler[i, j, 2], include_j2)
+            big_f[i, j, 0], big_f[i, j, 1], big_f[i, j, 2] = gx + drag[i, j, 0], gy + drag[i, j, 1], gz + drag[i, j, 2]
+            t[i, j] = t0[i] + h[i] * c[j]
+            hc = h[i] * c[j]
+            for d in range(3):
+                base[i, j, d] = r0[i, d] + hc * v0[i, d]
+            heights[i, j] = scale_height_m[i]
+        hh = h[i] * h[i]
+        for j in range(s):
+            for d in range(3):
+                sa = 0.0
+                sv = 0.0
+                for k in range(s):
+                    sa += abar[j, k] * big_f[i, k, d]
+                    sv += a[j, k] * big_f[i, k, d]
+                positions[i, j, d] = base[i, j, d] + hh * sa
+                velocities[i, j, d] = v0[i, d] + h[i] * sv
+            x, y, z = positions[i, j, 0], positions[i, j, 1], positions[i, j, 2]
+            norm = math.sqrt(x * x + y * y + z * z)
+            up[i, j, 0], up[i, j, 1], up[i, j, 2] = x / norm, y / norm, z / norm
+    mat = newton_matrices(h, positions, velocities, rho, drag, up, heights, bc, corotating, abar, a)
+    return t, base, big_f, positions, velocities, drag, mat
 
 
 @njit(cache=True)
-def nrlmsis_stencil(r, t, theta0, epoch_ns, offsets, f107, f107a, aps, omega, top_m):
-    """The NRLMSIS input table of a density stencil at ECI points ``r`` (k, p, 3) at times ``t``
-    (k, p) after their rows' epochs (``theta0`` (k,): the sidereal angle there, ``epoch_ns``
-    (k,)), the indices per point (k, p), ``aps`` (k, p, 7): :func:`track_points` of the points,
-    their geodetic heights alt + ``offsets`` (k, p, q), and the (14, k p q) table of
-    :func:`..atmosphere_kernels.msis_table` at those heights clipped to [0, ``top_m``], with
-    whether it is finite. As :meth:`.track_density.TrackDensity.evaluate`'s numpy road."""
-    k_rows, p = t.shape
-    q = offsets.size
-    lat, alt, ra, up = track_points(r)
-    heights = np.empty((k_rows, p, q))
-    table = np.empty((14, k_rows * p * q), np.float32)
-    finite = True
-    for i in range(k_rows):
-        for j in range(p):
-            lon, ns = longitude_and_time(ra[i, j], theta0[i], omega, t[i, j], epoch_ns[i])
-            for c in range(q):
-                height = alt[i, j] + offsets[c]
-                heights[i, j, c] = height
-                clipped = min(max(height, 0.0), top_m)
-                finite &= _fill(table, (i * p + j) * q + c, ns, lon, lat[i, j], clipped, f107[i, j], f107a[i, j],
-                                aps[i], j)
-    return lat, alt, up, heights, table, finite
+def predictor_loop(positions, velocities, big_f, newton, h, abar, a, drag_guess, include_j2, rn, ok, tolerance, max_iterations):
+    """The predictor's iterations (:func:`predictor_iterations`) until no step moves by more than
+    ``tolerance`` or ``max_iterations`` are done; each step stops once its nodes settle."""
+    todo = np.arange(positions.shape[0])
+    for _ in range(max_iterations):
+        going = predictor_iterations(todo, positions, velocities, big_f, newton, h, abar, a, drag_guess, include_j2, rn, ok,
+                                     tolerance)
+        if not going.any():
+            break
+        todo = todo[going]
 
 
 @njit(cache=True)
-def stencil_log_density(out, heights, valid_max_temperature, top_m, top_scale_height_m):
-    """log(rho) (k, p, q) of NRLMSIS's output ``out`` (k p q, 11) at ``heights`` (k, p, q): NaN
-    where its state is not physical (density <= 0, temperature outside (0, max]), and above
-    ``top_m`` continued with the constant scale height (as the numpy road)."""
-    k_rows, p, q = heights.shape
-    log_rho = np.empty((k_rows, p, q))
-    for i in range(k_rows):
-        for j in range(p):
-            for c in range(q):
-                n = (i * p + j) * q + c
-                density, temperature = np.float64(out[n, 0]), np.float64(out[n, 10])
-                valid = density > 0.0 and 0.0 < temperature <= valid_max_temperature
-                log_rho[i, j, c] = ((math.log(density) if valid else math.nan)
-                                    - max(heights[i, j, c] - top_m, 0.0) / top_scale_height_m)
-    return log_rho
+def corrector_sweeps(todo, iterations, positions, velocities, big_f, newton, h, abar, a, r_ref, up, alt_ref, log_rho, stencil_m,
+                     refresh_m, live, bc, include_j2, corotating, rn, ok, converged, divergence_fraction, rtol, alt):
+    """Up to ``iterations`` iterations of the corrector for the steps ``todo``: the density at the
+    nodes from their stencil (:func:`node_density`, the altitudes into ``alt`` (m, s)), then
+    :func:`corrector_iterations`. Stops early when no step iterates on, or when a ``live`` step's
+    nodes left its stencil: then, before that iteration's corrector, it returns the steps, their
+    density and altitudes and which are stale, for the caller to evaluate afresh. Returns (todo,
+    iterations done, rho, alt of todo, stale (or None's stand-in: an empty array), finished)."""
+    for it in range(iterations):
+        rho, alt_todo, stale = node_density(todo, positions, r_ref, up, alt_ref, log_rho, stencil_m, refresh_m, live)
+        if stale.any():
+            return todo, it, rho, alt_todo, stale, False
+        for k in range(todo.size):
+            for j in range(alt.shape[1]):
+                alt[todo[k], j] = alt_todo[k, j]
+        going = corrector_iterations(todo, positions, velocities, big_f, newton, h, abar, a, rho, bc, include_j2, corotating,
+                                     rn, ok, converged, divergence_fraction, rtol)
+        if not going.any():
+            return todo[:0], it + 1, rho, alt_todo, stale, True
+        todo = todo[going]
+    return todo, iterations, np.empty((0, alt.shape[1])), np.empty((0, alt.shape[1])), np.zeros(0, np.bool_), True

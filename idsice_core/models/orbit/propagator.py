@@ -13,8 +13,8 @@ from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
 from .collocation import _Arc, _collocation, _first_crossing, _newton_inverse, _Nodes
 from .epoch import _geodetic_up, geodetic_from_cylindrical
-from .forces import gravity_acceleration
-from .kernels import corrector_iterations, drag_share, guessed_drag, node_density, predictor_iterations
+from .kernels import (corrector_iterations, corrector_sweeps, drag_share, node_density, predictor_loop,
+                      predictor_start)
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
 
@@ -266,35 +266,23 @@ class _Group:
         return accepted
 
     # --- predictor -------------------------------------------------------------------------------
-    def _guess_drag(self, step: _Step):
-        """Two-body arcs through the nodes, and the drag there (m/s^2, (m, s, 3)) with the last
-        density carried to the arcs' altitudes by the last scale height: the first guess."""
-        act = step.act
-        return guessed_drag(step.r0, step.v0, step.h, self.col.c, self.rho_last[act], self.alt_last[act], self.scale_height[act],
-                            step.bc, self.corotating)
-
     def _predict(self, step: _Step) -> tuple[_Nodes, np.ndarray]:
-        """Predictor: the nodes converged with the guessed drag, so that one NRLMSIS call
-        sees them. Simplified-Newton iterations (two-body gravity gradient, the guessed
+        """Predictor: two-body arcs through the nodes and the drag there, with the last density
+        carried to the arcs' altitudes by the last scale height, as the first guess; then the
+        nodes converged with that guessed drag, so that one NRLMSIS call sees them. Simplified-Newton iterations (two-body gravity gradient, the guessed
         drag's Jacobians) stop once no node moves by more than PREDICTOR_TOLERANCE_FRACTION
         x ``density_refresh_m``. Returns the nodes and which cases stayed finite and between
         half and twice the start radius (m,); the others are reset."""
-        act, settings = step.act, self.settings
-        kepler_r, rho_guess, drag_guess = self._guess_drag(step)
-        nodes = _Nodes(self.col, step.r0, step.v0, step.t0, step.h,
-                       gravity_acceleration(kepler_r, self.include_j2) + drag_guess)
-        nodes.newton = _newton_inverse(self.col, step.h, nodes.positions, nodes.velocities, rho_guess, drag_guess,
-                                       nodes.positions / np.linalg.norm(nodes.positions, axis=-1, keepdims=True),
-                                       self.scale_height[act][:, None], step.bc, self.corotating)
+        act, settings, col = step.act, self.settings, self.col
+        t, base, big_f, positions, velocities, drag_guess, matrices = predictor_start(
+            step.r0, step.v0, step.t0, step.h, col.c, col.abar, col.a, self.rho_last[act], self.alt_last[act],
+            self.scale_height[act], step.bc, self.corotating, self.include_j2)
+        nodes = _Nodes.of_arrays(col, step.h, t, base, big_f, positions, velocities)
+        nodes.newton = np.linalg.inv(matrices)
         ok = np.ones(act.size, bool)
-        todo = np.arange(act.size)  # the steps still iterating; each stops once its nodes settle
-        tolerance = PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m
-        for _ in range(settings.max_iterations):
-            going = predictor_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h,
-                                         self.col.abar, self.col.a, drag_guess, self.include_j2, step.rn, ok, tolerance)
-            if not going.any():
-                break
-            todo = todo[going]
+        predictor_loop(nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h, col.abar, col.a, drag_guess,
+                       self.include_j2, step.rn, ok, PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m,
+                       settings.max_iterations)
         if not ok.all():
             nodes.reset(~ok, step.v0)
         return nodes, ok
@@ -316,11 +304,21 @@ class _Group:
         alt = np.empty(nodes.t.shape)
         live = ok & drag_on
         todo = np.arange(m)  # the steps still iterating: a converged step stops, whatever the others do
-        for _ in range(settings.max_iterations):
-            rho, alt[todo] = self._density_at_nodes(step, nodes, stencil, live, todo)
+        col, left = self.col, settings.max_iterations
+        while left > 0:
+            todo, done, rho, alt_todo, stale, finished = corrector_sweeps(
+                todo, left, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h, col.abar, col.a, *stencil,
+                self.density.stencil, settings.density_refresh_m, live, step.bc, self.include_j2, self.corotating, step.rn, ok,
+                converged, DIVERGENCE_FRACTION, settings.iteration_rtol, alt)
+            left -= done
+            if finished:
+                break
+            # a live step's nodes left their stencil: NRLMSIS there afresh, then this iteration's corrector
+            rho, alt[todo] = self._fresh_density(step, nodes, stencil, live, todo, rho, alt_todo, stale)
             going = corrector_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h,
-                                         self.col.abar, self.col.a, rho, step.bc, self.include_j2, self.corotating, step.rn,
+                                         col.abar, col.a, rho, step.bc, self.include_j2, self.corotating, step.rn,
                                          ok, converged, DIVERGENCE_FRACTION, settings.iteration_rtol)
+            left -= 1
             if not going.any():
                 break
             todo = todo[going]
@@ -340,20 +338,18 @@ class _Group:
             nodes.newton[g] = _newton_inverse(self.col, h[g], nodes.positions[g], nodes.velocities[g], rho[g], drag[g],
                                               stencil[1][g], scale[g], step.bc[g], self.corotating)
 
-    def _density_at_nodes(self, step: _Step, nodes: _Nodes, stencil, live, todo):
+    def _fresh_density(self, step: _Step, nodes: _Nodes, stencil, live, todo, rho, alt, stale):
         """Density (kg/m^3) and geodetic altitude (m) at the nodes of the steps ``todo`` (k,),
-        each (k, s), from the stencil. For the ``live`` steps (m,) a node more than
-        ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
-        density was evaluated gets a fresh NRLMSIS stencil (written into ``stencil``)."""
+        each (k, s), from the stencil, where ``stale`` (k,) steps (``live`` steps with a node
+        more than ``density_refresh_m`` horizontally, or twice the stencil vertically, from
+        where its density was evaluated) get a fresh NRLMSIS stencil (written into ``stencil``)."""
         stencil_m, refresh_m = self.density.stencil, self.settings.density_refresh_m
-        rho, alt, stale = node_density(todo, nodes.positions, *stencil, stencil_m, refresh_m, live)
-        if stale.any():
-            g = np.flatnonzero(stale)
-            steps = todo[g]
-            fresh = self._air(step.act[steps], nodes.positions[steps], nodes.t[steps])
-            for part, new in zip(stencil, fresh):
-                part[steps] = new
-            rho[g], alt[g] = node_density(steps, nodes.positions, *stencil, stencil_m, refresh_m, live)[:2]
+        g = np.flatnonzero(stale)
+        steps = todo[g]
+        fresh = self._air(step.act[steps], nodes.positions[steps], nodes.t[steps])
+        for part, new in zip(stencil, fresh):
+            part[steps] = new
+        rho[g], alt[g] = node_density(steps, nodes.positions, *stencil, stencil_m, refresh_m, live)[:2]
         return rho, alt
 
     # --- the end of a step -------------------------------------------------------------------------

@@ -15,7 +15,8 @@ from ..space_weather import CaseIndices, SpaceWeather
 from .epoch import gmst_rad, parse_epoch
 from .. import atmosphere_kernels as _msis
 from ..atmosphere_kernels import stencil_table
-from .kernels import _interpolate_terms, nrlmsis_stencil, stencil_log_density, track_points
+from .density_kernels import nrlmsis_stencil, stencil_log_density, track_points
+from .kernels import _interpolate_terms
 
 AtmosphereName = Literal["nrlmsis2.1", "exponential"]
 ATMOSPHERES = ("nrlmsis2.1", "exponential")
