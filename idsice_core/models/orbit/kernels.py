@@ -398,3 +398,44 @@ def corrector_sweeps(todo, iterations, positions, velocities, big_f, newton, h, 
             return todo[:0], it + 1, rho, alt_todo, stale, True
         todo = todo[going]
     return todo, iterations, np.empty((0, alt.shape[1])), np.empty((0, alt.shape[1])), np.zeros(0, np.bool_), True
+
+
+@njit(cache=True)
+def _nan_min(x, y):
+    """np.minimum of two floats (NaN if either is)."""
+    if x != x or y != y:
+        return math.nan
+    return x if x < y else y
+
+
+@njit(cache=True)
+def step_sizes(act, r, v, t, rho_last, bc, up_last, alt_last, scale_height_m, h_cap, t_max, steps_per_revolution,
+               drag_step_fraction, plunge_alt_m, plunge_fraction, scale_height_fraction):
+    """The trial steps of the cases ``act`` (m,): their start states r0, v0 (m, 3), t0; the start
+    radius rn, m, squared speed speed2, m^2/s^2, 1/a = 2/rn - v^2/mu, 1/m, and the osculating
+    period, s (NaN where 1/a <= 0: unbound); and the step h, s (the propagator's ``_step_size``:
+    the smallest of period / steps_per_revolution, drag_step_fraction v / |a_drag|, the time
+    to cross the fraction of a scale height (plunge_fraction below plunge_alt_m) at the last
+    |dh/dt| where there is drag, the cap h_cap and the time left), in numpy's order of operations."""
+    m = act.size
+    r0, v0, t0 = np.empty((m, 3)), np.empty((m, 3)), np.empty(m)
+    rn, speed2, inv_a, period, h = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for i in range(m):
+        k = act[i]
+        for d in range(3):
+            r0[i, d], v0[i, d] = r[k, d], v[k, d]
+        t0[i] = t[k]
+        rn[i] = math.sqrt(r0[i, 0] * r0[i, 0] + r0[i, 1] * r0[i, 1] + r0[i, 2] * r0[i, 2])
+        speed2[i] = v0[i, 0] * v0[i, 0] + v0[i, 1] * v0[i, 1] + v0[i, 2] * v0[i, 2]
+        inv_a[i] = 2.0 / rn[i] - speed2[i] / MU_EARTH
+        period[i] = 2.0 * math.pi * math.sqrt(inv_a[i] ** -3.0 / MU_EARTH) if inv_a[i] > 0.0 else math.nan
+        speed = math.sqrt(speed2[i])
+        a_drag = 0.5 * rho_last[k] * bc[k] * speed2[i]
+        hdot = abs(up_last[k, 0] * v0[i, 0] + up_last[k, 1] * v0[i, 1] + up_last[k, 2] * v0[i, 2])
+        fraction = plunge_fraction if alt_last[k] < plunge_alt_m else scale_height_fraction
+        by_drag = drag_step_fraction * speed / (math.nan if a_drag != a_drag else max(a_drag, 1e-300))
+        by_height = fraction * scale_height_m[k] / (math.nan if hdot != hdot else max(hdot, 1e-300)) if bc[k] > 0.0 else math.inf
+        step = _nan_min(period[i] / steps_per_revolution, by_drag)
+        step = _nan_min(_nan_min(step, by_height), h_cap[k])
+        h[i] = _nan_min(step, t_max[k] - t0[i])
+    return r0, v0, t0, rn, speed2, inv_a, period, h

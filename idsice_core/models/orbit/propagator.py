@@ -7,14 +7,13 @@ from typing import Sequence
 
 import numpy as np
 
-from ...constants import MU_EARTH
 from ...errors import NumericalError, OrbitError, check_range
 from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
 from .collocation import _Arc, _collocation, _first_crossing, _newton_inverse, _Nodes
-from .epoch import _geodetic_up, geodetic_from_cylindrical
+from .density_kernels import track_points
 from .kernels import (corrector_iterations, corrector_sweeps, drag_share, node_density, predictor_loop,
-                      predictor_start)
+                      predictor_start, step_sizes)
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
 
@@ -190,41 +189,22 @@ class _Group:
 
     # --- step control ----------------------------------------------------------------------------
     def _choose_step(self) -> _Step | None:
-        """The next trial step of the active cases, or None if some of them failed: the
-        orbit became unbound, the step fell below ``min_step_s`` or the step budget is spent."""
+        """The next trial step of the active cases (its size: :func:`.kernels.step_sizes`), or None
+        if some of them failed: the orbit became unbound, the step fell below ``min_step_s`` or
+        the step budget is spent."""
         act = np.flatnonzero(self.active)
-        r0, v0, t0 = self.r[act], self.v[act], self.t[act]
-        rn = np.linalg.norm(r0, axis=1)
-        speed2 = np.sum(v0 * v0, axis=1)
-        inv_a = 2.0 / rn - speed2 / MU_EARTH
+        settings = self.settings
+        r0, v0, t0, rn, speed2, inv_a, period, h = step_sizes(
+            act, self.r, self.v, self.t, self.rho_last, self.bc, self.up_last, self.alt_last, self.scale_height, self.h_cap,
+            self.t_max, settings.steps_per_revolution, settings.drag_step_fraction, settings.plunge_alt_m,
+            settings.plunge_scale_height_step_fraction, settings.scale_height_step_fraction)
         if np.any(inv_a <= 0.0):
             bad = act[inv_a <= 0.0]
             self._fail(bad, ["failed: the orbit became unbound"] * bad.size)
             return None
-        period = 2.0 * np.pi * np.sqrt(inv_a ** -3 / MU_EARTH)
-        h = self._step_size(act, v0, t0, speed2, period)
         if self._fail_below_floor(act, t0, h) or self._fail_over_budget(act, period):
             return None
         return _Step(act, r0, v0, t0, rn, speed2, self.bc[act], h)
-
-    def _step_size(self, act, v0, t0, speed2, period) -> np.ndarray:
-        """Step, s: the smallest of a fraction of the osculating ``period`` (s), of the drag
-        time v/|a_drag| and of the time H/|dh/dt| to cross a scale height (a smaller fraction
-        below ``plunge_alt_m``), the cap left by rejected steps, and the time left."""
-        settings = self.settings
-        speed = np.sqrt(speed2)
-        a_drag = 0.5 * self.rho_last[act] * self.bc[act] * speed2
-        hdot = np.abs(np.sum(self.up_last[act] * v0, axis=1))
-        fraction = np.where(self.alt_last[act] < settings.plunge_alt_m, settings.plunge_scale_height_step_fraction,
-                            settings.scale_height_step_fraction)
-        with np.errstate(divide="ignore", over="ignore"):  # no drag: those limits are infinite
-            return np.minimum.reduce([
-                period / settings.steps_per_revolution,
-                settings.drag_step_fraction * speed / np.maximum(a_drag, 1e-300),
-                np.where(self.bc[act] > 0.0, fraction * self.scale_height[act] / np.maximum(hdot, 1e-300), np.inf),
-                self.h_cap[act],
-                self.t_max[act] - t0,
-            ])
 
     def _fail_below_floor(self, act, t0, h) -> bool:
         """Fails the cases whose step ``h`` (s) fell below ``min_step_s`` with more time than
@@ -360,14 +340,14 @@ class _Group:
         g = np.flatnonzero(accepted)
         arc = _Arc(step.act[g], step.r0[g], step.v0[g], step.t0[g], step.h[g], nodes.big_f[g])
         r1, v1, t1 = arc.end(self.col)
-        lat1, alt1 = geodetic_from_cylindrical(np.hypot(r1[:, 0], r1[:, 1]), r1[:, 2])
+        _, alt1, _, up1 = (x[:, 0] for x in track_points(np.ascontiguousarray(r1)[:, None, :]))
         crossing = (np.min(node_alt[g], axis=1) <= self.end_alt[arc.idx]) | (alt1 <= self.end_alt[arc.idx])
         if np.any(crossing):
             self._reenter(arc[np.flatnonzero(crossing)])
         keep = np.flatnonzero(~crossing)
         # step control from the last node (closest to the end of the step)
         last = tuple(x[g[keep], -1:] for x in stencil)
-        self._advance(arc[keep], r1[keep], v1[keep], t1[keep], last, lat1[keep])
+        self._advance(arc[keep], r1[keep], v1[keep], t1[keep], last, up1[keep])
 
     def _reenter(self, arc: _Arc) -> None:
         """Terminal event: the cases of ``arc`` end at the first time their geodetic altitude
@@ -382,15 +362,15 @@ class _Group:
         self.series.record_inside(arc, theta)
         self.series.record(arc.idx, tc, rc, vc)
 
-    def _advance(self, arc: _Arc, r1, v1, t1, last, lat1) -> None:
+    def _advance(self, arc: _Arc, r1, v1, t1, last, up1) -> None:
         """The cases of ``arc`` move to their steps' end (r1, m; v1, m/s; t1, s) and their step
         cap doubles; the air of the last node (``last``) and the vertical at the end (geodetic
-        latitude ``lat1``, rad) steer the next step. Cases at their time limit end there."""
+        vertical ``up1`` (k, 3)) steer the next step. Cases at their time limit end there."""
         kk = arc.idx
         self.r[kk], self.v[kk], self.t[kk] = r1, v1, t1
         self.n_steps[kk] += 1
         self.h_cap[kk] = np.minimum(2.0 * self.h_cap[kk], np.inf)
-        self._keep_air(kk, last, _geodetic_up(lat1, np.arctan2(r1[:, 1], r1[:, 0])))
+        self._keep_air(kk, last, up1)
         self.series.record_inside(arc, np.ones(kk.size))
         self.series.record(kk, t1, r1, v1)
         out_of_time = kk[self.t[kk] >= self.t_max[kk] * (1.0 - 1e-12)]

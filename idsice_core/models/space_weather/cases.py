@@ -84,7 +84,9 @@ class CaseIndices:
         shape = np.broadcast_shapes(cases.shape + (1,) * (t.ndim - cases.ndim), t.shape)
         if self.constant:  # what profile_indices gives with amplitude 0, without its cosines
             rows = self.parameters[cases].reshape(cases.shape + (1,) * (t.ndim - cases.ndim) + (N_PROFILE_PARAMETERS,))
-            return tuple(np.broadcast_to(rows[..., k], shape).copy() for k in (0, 1, 6))
+            out = np.empty((3,) + shape)  # a fresh array each, by broadcast assignment
+            out[0], out[1], out[2] = rows[..., 0], rows[..., 1], rows[..., 6]
+            return out[0], out[1], out[2]
         observed = self.observed[cases]
         if self.table is not None and observed.all():  # the usual batch: one file for all
             return self._observed_indices(cases, t, shape)

@@ -11,7 +11,8 @@ from idsice_core.models.orbit import paper_table3_case, propagate_deorbit
 from idsice_core.models.orbit.collocation import _collocation, _first_crossing, _newton_inverse
 from idsice_core.models.orbit.epoch import _geodetic_terms, geodetic_from_cylindrical
 from idsice_core.models.orbit.forces import air_relative_velocity
-from idsice_core.models.orbit.kernels import node_density
+from idsice_core.models.orbit.kernels import (corrector_iterations, corrector_sweeps, node_density, predictor_iterations,
+                                                predictor_loop, predictor_start, step_sizes)
 from idsice_core.models.orbit.track_density import TrackDensity
 
 RNG = np.random.default_rng(26)
@@ -132,3 +133,70 @@ def test_table3_reentry_is_in_hours_and_the_crossing_at_the_end_altitude():
     assert result.status == "reentered" and 3.0 < result.reentry_s / 3600.0 < 3.5
     assert abs(result.series.altitude_m[-1] - 100e3) < 1.0
 
+
+
+def test_step_sizes_are_the_numpy_expressions():
+    """step_sizes against the propagator's numpy expressions before the kernel (the oracle), bit for bit."""
+    n = 40
+    r = RNG.normal(size=(n, 3)) * 7e6
+    v = RNG.normal(size=(n, 3)) * 5e3
+    v[0] *= 3.0  # unbound
+    t, rho, bc = RNG.uniform(0, 1e5, n), 10.0 ** RNG.uniform(-14, -9, n), RNG.uniform(0.0, 40.0, n)
+    bc[:5] = 0.0
+    up = RNG.normal(size=(n, 3))
+    alt, height, cap, t_max = RNG.uniform(100e3, 800e3, n), RNG.uniform(20e3, 80e3, n), RNG.uniform(10, 1e4, n), t + RNG.uniform(0, 1e4, n)
+    cap[:10] = np.inf
+    act = np.arange(1, n, 2)
+    r0, v0, t0, rn, speed2, inv_a, period, h = step_sizes(act, r, v, t, rho, bc, up, alt, height, cap, t_max, 2.0, 0.5, 300e3, 1.0, 2.0)
+    np.testing.assert_array_equal(rn, np.linalg.norm(r[act], axis=1))
+    np.testing.assert_array_equal(speed2, np.sum(v[act] * v[act], axis=1))
+    np.testing.assert_array_equal(inv_a, 2.0 / rn - speed2 / MU_EARTH)
+    bound = inv_a > 0.0
+    with np.errstate(invalid="ignore"):
+        np.testing.assert_array_equal(period[bound], (2.0 * np.pi * np.sqrt(inv_a ** -3 / MU_EARTH))[bound])
+    a_drag = 0.5 * rho[act] * bc[act] * speed2
+    hdot = np.abs(np.sum(up[act] * v0, axis=1))
+    fraction = np.where(alt[act] < 300e3, 1.0, 2.0)
+    with np.errstate(divide="ignore", over="ignore"):
+        expected = np.minimum.reduce([period / 2.0, 0.5 * np.sqrt(speed2) / np.maximum(a_drag, 1e-300),
+                                      np.where(bc[act] > 0.0, fraction * height[act] / np.maximum(hdot, 1e-300), np.inf),
+                                      cap[act], t_max[act] - t0])
+    np.testing.assert_array_equal(h[bound], expected[bound])
+    np.testing.assert_array_equal(r0, r[act])
+
+
+def test_compiled_loops_are_the_single_iterations():
+    """predictor_loop and corrector_sweeps against the one-iteration kernels in a Python loop (the propagator before them)."""
+    case = paper_table3_case()
+    col = _collocation(12)
+    r0, v0 = (np.array([x]) for x in case.elements.state_eci())
+    h, t0, rn = np.array([600.0]), np.zeros(1), np.linalg.norm(r0, axis=1)
+    args = (r0, v0, t0, h, col.c, col.abar, col.a, np.array([3e-12]), np.array([330e3]), np.array([50e3]), np.array([70.4]), True, True)
+    first = predictor_start(*args)
+    again = [x.copy() for x in first]
+    newton = np.linalg.inv(first[-1])
+    ok, ok_loop = np.ones(1, bool), np.ones(1, bool)
+    todo = np.arange(1)
+    for _ in range(30):
+        going = predictor_iterations(todo, again[3], again[4], again[2], newton, h, col.abar, col.a, again[5], True, rn, ok, 100.0)
+        if not going.any():
+            break
+        todo = todo[going]
+    predictor_loop(first[3], first[4], first[2], newton, h, col.abar, col.a, first[5], True, rn, ok_loop, 100.0, 30)
+    for got, expected in zip(first[2:5], again[2:5]):
+        np.testing.assert_array_equal(got, expected)
+    density = TrackDensity.for_cases([case])
+    stencil = density.evaluate(np.array([0]), first[3], first[0])
+    nodes = [x.copy() for x in first[2:5]]
+    converged, converged_loop, alt = np.zeros(1, bool), np.zeros(1, bool), np.empty((1, 12))
+    for _ in range(30):
+        rho = node_density(np.arange(1), nodes[1], *stencil, density.stencil, 1e9, np.zeros(1, bool))[0]
+        if not corrector_iterations(np.arange(1), nodes[1], nodes[2], nodes[0], newton, h, col.abar, col.a, rho, np.array([70.4]),
+                                    True, True, rn, ok, converged, 0.01, 1e-10).any():
+            break
+    todo, done, *_, finished = corrector_sweeps(np.arange(1), 30, first[3], first[4], first[2], newton, h, col.abar, col.a, *stencil,
+                                                density.stencil, 1e9, np.zeros(1, bool), np.array([70.4]), True, True, rn, ok_loop,
+                                                converged_loop, 0.01, 1e-10, alt)
+    assert finished and todo.size == 0 and (converged_loop[0], ok_loop[0]) == (converged[0], ok[0]) == (True, True)
+    for got, expected in zip(first[2:5], nodes):
+        np.testing.assert_array_equal(got, expected)
