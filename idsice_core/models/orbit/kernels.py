@@ -439,3 +439,21 @@ def step_sizes(act, r, v, t, rho_last, bc, up_last, alt_last, scale_height_m, h_
         step = _nan_min(_nan_min(step, by_height), h_cap[k])
         h[i] = _nan_min(step, t_max[k] - t0[i])
     return r0, v0, t0, rn, speed2, inv_a, period, h
+
+
+@njit(cache=True)
+def refreshed_newton_matrices(positions, velocities, r_ref, up, alt_ref, log_rho, stencil_m, bc, corotating, h, speed2, abar, a,
+                              share):
+    """The steps (g,) whose drag terms in the Newton matrix (:func:`drag_share`, with the density
+    at the nodes from their stencil and its scale height 1 / max(d log(rho) / dh, 1e-9)) exceed
+    ``share``, and their Newton matrices with the evaluated drag (g, 3s, 3s), before inversion."""
+    m, s = positions.shape[0], positions.shape[1]
+    rho = node_density(np.arange(m), positions, r_ref, up, alt_ref, log_rho, stencil_m, 0.0, np.zeros(m, np.bool_))[0]
+    scale = np.empty((m, s))
+    for i in range(m):
+        for j in range(s):
+            slope = (log_rho[i, j, 0] - log_rho[i, j, 2]) / (2.0 * stencil_m)
+            scale[i, j] = 1.0 / (slope if slope != slope else max(slope, 1e-9))
+    drag, size = drag_share(positions, velocities, rho, bc, corotating, scale, h, speed2)
+    g = np.flatnonzero(size > share)
+    return g, newton_matrices(h[g], positions[g], velocities[g], rho[g], drag[g], up[g], scale[g], bc[g], corotating, abar, a)

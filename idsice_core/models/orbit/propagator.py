@@ -10,10 +10,10 @@ import numpy as np
 from ...errors import NumericalError, OrbitError, check_range
 from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
-from .collocation import _Arc, _collocation, _first_crossing, _newton_inverse, _Nodes
+from .collocation import _Arc, _collocation, _first_crossing, _Nodes
 from .density_kernels import track_points
-from .kernels import (corrector_iterations, corrector_sweeps, drag_share, node_density, predictor_loop,
-                      predictor_start, step_sizes)
+from .kernels import (corrector_iterations, corrector_sweeps, node_density, predictor_loop,
+                      predictor_start, refreshed_newton_matrices, step_sizes)
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
 
@@ -308,15 +308,11 @@ class _Group:
         """Rebuilds the Newton matrix with the evaluated drag for the cases where the drag's
         terms in it (h^2 |a_drag| / H + 2 h |a_drag| / v) exceed NEWTON_DRAG_SHARE (each case
         on its own: its iterates do not depend on the rest of the batch)."""
-        h = step.h
-        everything = np.arange(h.size)
-        rho = node_density(everything, nodes.positions, *stencil, self.density.stencil, 0.0, np.zeros(h.size, bool))[0]
-        scale = self.density.scale_height(stencil)
-        drag, drag_size = drag_share(nodes.positions, nodes.velocities, rho, step.bc, self.corotating, scale, h, step.speed2)
-        g = np.flatnonzero(drag_size > NEWTON_DRAG_SHARE)
+        col = self.col
+        g, matrices = refreshed_newton_matrices(nodes.positions, nodes.velocities, *stencil, self.density.stencil, step.bc,
+                                                self.corotating, step.h, step.speed2, col.abar, col.a, NEWTON_DRAG_SHARE)
         if g.size:
-            nodes.newton[g] = _newton_inverse(self.col, h[g], nodes.positions[g], nodes.velocities[g], rho[g], drag[g],
-                                              stencil[1][g], scale[g], step.bc[g], self.corotating)
+            nodes.newton[g] = np.linalg.inv(matrices)
 
     def _fresh_density(self, step: _Step, nodes: _Nodes, stencil, live, todo, rho, alt, stale):
         """Density (kg/m^3) and geodetic altitude (m) at the nodes of the steps ``todo`` (k,),
