@@ -71,9 +71,10 @@ def _newton_inverse(col: _Collocation, h, r, v, rho, drag, up, scale_height_m, b
     return np.linalg.inv(mat)
 
 
-def _dense_state(col: _Collocation, r0, v0, h, big_f, theta):
-    """Position and velocity on the collocation polynomial at fractions ``theta`` (k,) of the step."""
-    w1, w2 = col.integrals(theta)  # (k, s)
+def _dense_state(col: _Collocation, r0, v0, h, big_f, theta, weights=None):
+    """Position and velocity on the collocation polynomial at fractions ``theta`` (k,) of the step
+    (``weights``: their :meth:`_Collocation.integrals`, when the caller has them already)."""
+    w1, w2 = col.integrals(theta) if weights is None else weights  # (k, s)
     r = r0 + (theta * h)[:, None] * v0 + (h * h)[:, None] * (w2[:, None, :] @ big_f)[:, 0]
     v = v0 + h[:, None] * (w1[:, None, :] @ big_f)[:, 0]
     return r, v
@@ -152,6 +153,7 @@ class _Arc:
         v1 = self.v0 + h[:, None] * (col.b @ self.big_f)
         return r1, v1, self.t0 + h
 
-    def state_at(self, col: _Collocation, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Position (m) and velocity (m/s) at fractions ``theta`` (k,) of the steps."""
-        return _dense_state(col, self.r0, self.v0, self.h, self.big_f, theta)
+    def state_at(self, col: _Collocation, theta: np.ndarray, weights=None) -> tuple[np.ndarray, np.ndarray]:
+        """Position (m) and velocity (m/s) at fractions ``theta`` (k,) of the steps (``weights``: as
+        :func:`_dense_state`'s)."""
+        return _dense_state(col, self.r0, self.v0, self.h, self.big_f, theta, weights)

@@ -103,6 +103,7 @@ class _SeriesRecorder:
         self.on = on
         self.idx, self.t, self.r, self.v = [np.arange(t.size)], [t.copy()], [r.copy()], [v.copy()]
         self.inner = np.arange(1, points_per_step) / points_per_step  # sample fractions inside a step
+        self._inner_weights = None  # their integrals of the collocation basis, once
 
     def record(self, idx, t, r, v) -> None:
         """Samples of the cases ``idx`` (k,) at times ``t`` (k,), s, with states ``r``, m, ``v``, m/s (k, 3)."""
@@ -120,7 +121,10 @@ class _SeriesRecorder:
         if which.size:
             th = self.inner[j]
             inside = arc[which]
-            rr, vv = inside.state_at(self.col, th)
+            if self._inner_weights is None:
+                self._inner_weights = self.col.integrals(self.inner)
+            weights = tuple(w[j] for w in self._inner_weights)  # the same fractions every step
+            rr, vv = inside.state_at(self.col, th, weights)
             self.record(inside.idx, inside.t0 + th * inside.h, rr, vv)
 
     def series(self, k: int) -> DeorbitSeries:

@@ -333,15 +333,20 @@ class _Group:
         """Ends the accepted steps: at the re-entry where a step reaches the end altitude (at a
         node, whose interpolated altitude is mm-accurate, or at its end), else at the step's
         end, where the next step starts."""
-        g = np.flatnonzero(accepted)
-        arc = _Arc(step.act[g], step.r0[g], step.v0[g], step.t0[g], step.h[g], nodes.big_f[g])
+        everyone = bool(accepted.all())  # the usual pass: no indexing of the steps' arrays
+        g = np.arange(accepted.size) if everyone else np.flatnonzero(accepted)
+        arc = (_Arc(step.act, step.r0, step.v0, step.t0, step.h, nodes.big_f) if everyone else
+               _Arc(step.act[g], step.r0[g], step.v0[g], step.t0[g], step.h[g], nodes.big_f[g]))
         r1, v1, t1 = arc.end(self.col)
         _, alt1, _, up1 = (x[:, 0] for x in track_points(np.ascontiguousarray(r1)[:, None, :]))
-        crossing = (np.min(node_alt[g], axis=1) <= self.end_alt[arc.idx]) | (alt1 <= self.end_alt[arc.idx])
-        if np.any(crossing):
-            self._reenter(arc[np.flatnonzero(crossing)])
-        keep = np.flatnonzero(~crossing)
+        end_alt = self.end_alt[arc.idx]
+        crossing = (np.min(node_alt if everyone else node_alt[g], axis=1) <= end_alt) | (alt1 <= end_alt)
         # step control from the last node (closest to the end of the step)
+        if not crossing.any():
+            self._advance(arc, r1, v1, t1, tuple(x[g, -1:] for x in stencil), up1)
+            return
+        self._reenter(arc[np.flatnonzero(crossing)])
+        keep = np.flatnonzero(~crossing)
         last = tuple(x[g[keep], -1:] for x in stencil)
         self._advance(arc[keep], r1[keep], v1[keep], t1[keep], last, up1[keep])
 
