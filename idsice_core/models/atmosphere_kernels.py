@@ -91,6 +91,7 @@ def _pymsis_internals():
 
 
 _INTERNALS = _pymsis_internals()
+_OPTIONS: dict[bool, list] = {}  # pymsis's switch list of each storm-time setting, built once
 
 
 def owned(x, dtype=float) -> np.ndarray:
@@ -122,7 +123,9 @@ def run_table(table: np.ndarray, storm_time: bool) -> np.ndarray | None:
     if _INTERNALS is None:
         return None
     lock, parameter_path, library, create_options = _INTERNALS
-    options = create_options(**({"geomagnetic_activity": -1} if storm_time else {}))
+    options = _OPTIONS.get(storm_time)
+    if options is None:
+        options = _OPTIONS[storm_time] = create_options(**({"geomagnetic_activity": -1} if storm_time else {}))
     rows = table.T  # (n, 14), Fortran order, as pymsis passes it
     with lock:
         if library._last_used_options != options:

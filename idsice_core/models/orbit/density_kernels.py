@@ -42,7 +42,7 @@ def track_points(r):
 def nrlmsis_stencil(r, t, theta0, epoch_ns, offsets, f107, f107a, aps, omega, top_m):
     """The NRLMSIS input table of a density stencil at ECI points ``r`` (k, p, 3) at times ``t``
     (k, p) after their rows' epochs (``theta0`` (k,): the sidereal angle there, ``epoch_ns``
-    (k,)), the indices per point (k, p), ``aps`` (k, p, 7): :func:`track_points` of the points,
+    (k,)), the indices per point (k, p) or per row (k, 1), ``aps`` (k, p or 1, 7): :func:`track_points` of the points,
     their geodetic heights alt + ``offsets`` (k, p, q), and the (14, k p q) table of
     :func:`..atmosphere_kernels.msis_table` at those heights clipped to [0, ``top_m``], with
     whether it is finite. As :meth:`.track_density.TrackDensity.evaluate`'s numpy road."""
@@ -55,12 +55,13 @@ def nrlmsis_stencil(r, t, theta0, epoch_ns, offsets, f107, f107a, aps, omega, to
     for i in range(k_rows):
         for j in range(p):
             lon, ns = longitude_and_time(ra[i, j], theta0[i], omega, t[i, j], epoch_ns[i])
+            jj = j if f107.shape[1] > 1 else 0  # indices per point, or one per row (constant weather)
             for c in range(q):
                 height = alt[i, j] + offsets[c]
                 heights[i, j, c] = height
                 clipped = min(max(height, 0.0), top_m)
-                finite &= _fill(table, (i * p + j) * q + c, ns, lon, lat[i, j], clipped, f107[i, j], f107a[i, j],
-                                aps[i], j)
+                finite &= _fill(table, (i * p + j) * q + c, ns, lon, lat[i, j], clipped, f107[i, jj], f107a[i, jj],
+                                aps[i], jj)
     return lat, alt, up, heights, table, finite
 
 

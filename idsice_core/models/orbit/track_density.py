@@ -109,14 +109,19 @@ class TrackDensity:
         without the internals), so that it gives its own result or error."""
         cases = np.asarray(cases)
         t = np.asarray(t, float)
-        f107, f107a, ap = self.indices(cases, t)
-        history = self.indices.ap_history(cases, t)
         shape = t.shape
-        aps = (np.repeat(_msis.owned(_as_shape(ap, shape))[..., None], 7, axis=-1) if history is None
-               else _msis.owned(np.broadcast_to(history, shape + (7,))))
+        if self.indices.constant:  # one row of indices a case (CaseIndices' values, without its broadcasting)
+            rows = self.indices.parameters[cases]
+            f107, f107a, history = rows[:, 0:1].copy(), rows[:, 1:2].copy(), None
+            aps = np.repeat(rows[:, None, 6:7], 7, axis=-1)
+        else:
+            f107, f107a, ap = (_msis.owned(_as_shape(x, shape)) for x in self.indices(cases, t))
+            history = self.indices.ap_history(cases, t)
+            aps = (np.repeat(ap[..., None], 7, axis=-1) if history is None
+                   else _msis.owned(np.broadcast_to(history, shape + (7,))))
         lat, alt, up, heights, table, finite = nrlmsis_stencil(
-            _msis.owned(r), _msis.owned(t), self.theta0[cases], self.epochs_ns[cases], self.offsets,
-            _msis.owned(_as_shape(f107, shape)), _msis.owned(_as_shape(f107a, shape)), aps, OMEGA_EARTH, ATMOSPHERE_TOP_M)
+            _msis.owned(r), _msis.owned(t), self.theta0[cases], self.epochs_ns[cases], self.offsets, f107, f107a, aps,
+            OMEGA_EARTH, ATMOSPHERE_TOP_M)
         out = _msis.run_table(table, history is not None) if finite else None
         if out is None:
             return None
