@@ -101,8 +101,8 @@ class _Nodes:
     """The unknowns of collocation steps from r0 (m, 3), m, v0 (m, 3), m/s, at t0 (m,), s,
     of length h (m,), s: the forces F (m, s, 3), m/s^2, at the nodes, and the node
     positions R = base + h^2 Abar F, m, and velocities V = v0 + h A F, m/s, they give.
-    ``t`` (m, s): the nodes' times, s. ``newton``: the inverse of the simplified-Newton
-    matrix (:func:`_newton_inverse`), (m, 3s, 3s), set by the caller."""
+    ``t`` (m, s): the nodes' times, s. ``newton``, ``pivots``: the LU factors of the
+    simplified-Newton matrix (:func:`.kernels.lu_factor`), (m, 3s, 3s) and (m, 3s), set by the caller."""
 
     def __init__(self, col: _Collocation, r0, v0, t0, h, big_f: np.ndarray) -> None:
         self.col = col
@@ -114,6 +114,7 @@ class _Nodes:
         self.positions = self.base + self.h2 * (col.abar @ big_f)
         self.velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
         self.newton: np.ndarray | None = None
+        self.pivots: np.ndarray | None = None
 
     @classmethod
     def of_arrays(cls, col: _Collocation, h, t, base, big_f, positions, velocities) -> "_Nodes":
@@ -121,7 +122,7 @@ class _Nodes:
         nodes = cls.__new__(cls)
         nodes.col, nodes.h, nodes.t, nodes.base, nodes.big_f = col, h, t, base, big_f
         nodes.h2 = (h * h)[:, None, None]
-        nodes.positions, nodes.velocities, nodes.newton = positions, velocities, None
+        nodes.positions, nodes.velocities, nodes.newton, nodes.pivots = positions, velocities, None, None
         return nodes
 
     def reset(self, where: np.ndarray, v0: np.ndarray) -> None:

@@ -14,8 +14,11 @@ another order, which moves the results by rounding only. Measured against the nu
 of 1.5-40 kg by at most 1.7e-14, the re-entry spread by 1.4e-15, the 1000 lifetimes of the
 compliance baseline by at most 6e-15; compiling the predictor's start and the corrector's sweeps
 (issue 26) moved them again by rounding: the Table 3 re-entry by 1.9e-15, five masses of 1.5-40 kg
-by at most 2.0e-14, the spread by 3.2e-15, the 1000 compliance lifetimes by at most 8.3e-15. The
-kernels against that arithmetic: ``tests/core/models/test_orbit_kernels.py``; the golden baseline
+by at most 2.0e-14, the spread by 3.2e-15, the 1000 compliance lifetimes by at most 8.3e-15; and
+the Newton moves by LU factors (:func:`lu_factor`, a solve a move) instead of numpy's inverse (a
+product a move) again: the Table 3 re-entry by 4.3e-15, the masses by 1.2e-14, the spread by
+8.7e-15 (the moves agree to 1e-12: test_lu_factors_solve_as_the_inverse). The kernels against
+that arithmetic: ``tests/core/models/test_orbit_kernels.py``; the golden baseline
 to 1e-9: ``tests/core/mission/test_golden.py``.
 """
 
@@ -33,17 +36,61 @@ from .forces import air_point, drag_point, gravity_point
 
 
 @njit(cache=True)
-def _newton_move(i, residual, newton, big_f, positions, velocities, h, abar, a):
-    """One simplified-Newton move of step ``i``: F += M^-1 residual, and the nodes with it;
-    returns the largest position change, m (NaN if any is not finite)."""
+def lu_factor(mat):
+    """LU factors with partial pivoting of the matrices ``mat`` (m, n, n): the factors (m, n, n), L
+    (unit diagonal, below) and U in one array, and the row swapped with row k at step k (m, n). A
+    zero pivot leaves infinities, and the moves that use it are not finite (the step is redone)."""
+    m, n = mat.shape[0], mat.shape[1]
+    lu = mat.copy()
+    pivots = np.empty((m, n), np.int64)
+    for i in range(m):
+        for col in range(n):
+            p = col
+            best = abs(lu[i, col, col])
+            for r in range(col + 1, n):
+                if abs(lu[i, r, col]) > best:
+                    best = abs(lu[i, r, col])
+                    p = r
+            pivots[i, col] = p
+            if p != col:
+                for c in range(n):
+                    lu[i, col, c], lu[i, p, c] = lu[i, p, c], lu[i, col, c]
+            d = lu[i, col, col]
+            for r in range(col + 1, n):
+                f = lu[i, r, col] / d
+                lu[i, r, col] = f
+                for c in range(col + 1, n):
+                    lu[i, r, c] -= f * lu[i, col, c]
+    return lu, pivots
+
+
+@njit(cache=True)
+def _newton_move(i, residual, newton, pivots, big_f, positions, velocities, h, abar, a):
+    """One simplified-Newton move of step ``i``: F += M^-1 residual (M's LU factors ``newton`` and
+    ``pivots``, :func:`lu_factor`), and the nodes with it; returns the largest position change, m
+    (NaN if any is not finite)."""
     s = residual.shape[0]
     n3 = 3 * s
+    x = np.empty(n3)
+    for p in range(n3):
+        x[p] = residual[p // 3, p % 3]
+    for p in range(n3):  # the row swaps, then L y = P r, then U x = y
+        q = pivots[i, p]
+        if q != p:
+            x[p], x[q] = x[q], x[p]
+    for p in range(n3):
+        acc = x[p]
+        for q in range(p):
+            acc -= newton[i, p, q] * x[q]
+        x[p] = acc
+    for p in range(n3 - 1, -1, -1):
+        acc = x[p]
+        for q in range(p + 1, n3):
+            acc -= newton[i, p, q] * x[q]
+        x[p] = acc / newton[i, p, p]
     delta = np.empty((s, 3))
     for p in range(n3):
-        acc = 0.0
-        for q in range(n3):
-            acc += newton[i, p, q] * residual[q // 3, q % 3]
-        delta[p // 3, p % 3] = acc
+        delta[p // 3, p % 3] = x[p]
     hi = h[i]
     hh = hi * hi
     change = 0.0
@@ -70,7 +117,7 @@ def _newton_move(i, residual, newton, big_f, positions, velocities, h, abar, a):
 
 
 @njit(cache=True)
-def predictor_iterations(todo, positions, velocities, big_f, newton, h, abar, a, drag_guess, include_j2, rn, ok, tolerance):
+def predictor_iterations(todo, positions, velocities, big_f, newton, pivots, h, abar, a, drag_guess, include_j2, rn, ok, tolerance):
     """One iteration of the predictor for the steps ``todo`` (k,): forces = gravity at the
     nodes + the guessed drag; ``ok`` (m,) loses the steps whose nodes are not finite or leave
     (0.5, 2) x the start radius ``rn`` (m,). Returns which of ``todo`` still move by more
@@ -85,7 +132,7 @@ def predictor_iterations(todo, positions, velocities, big_f, newton, h, abar, a,
             residual[j, 0] = gx + drag_guess[i, j, 0] - big_f[i, j, 0]
             residual[j, 1] = gy + drag_guess[i, j, 1] - big_f[i, j, 1]
             residual[j, 2] = gz + drag_guess[i, j, 2] - big_f[i, j, 2]
-        change = _newton_move(i, residual, newton, big_f, positions, velocities, h, abar, a)
+        change = _newton_move(i, residual, newton, pivots, big_f, positions, velocities, h, abar, a)
         inside = True
         for j in range(s):
             x, y, z = positions[i, j, 0], positions[i, j, 1], positions[i, j, 2]
@@ -98,7 +145,7 @@ def predictor_iterations(todo, positions, velocities, big_f, newton, h, abar, a,
 
 
 @njit(cache=True)
-def corrector_iterations(todo, positions, velocities, big_f, newton, h, abar, a, rho, bc, include_j2, corotating, rn, ok,
+def corrector_iterations(todo, positions, velocities, big_f, newton, pivots, h, abar, a, rho, bc, include_j2, corotating, rn, ok,
                          converged, divergence_fraction, rtol):
     """One iteration of the corrector for the steps ``todo`` (k,): forces = gravity + drag in
     air of density ``rho`` (k, s) at the nodes; a step whose move is not finite or exceeds
@@ -117,7 +164,7 @@ def corrector_iterations(todo, positions, velocities, big_f, newton, h, abar, a,
             residual[j, 0] = gx + dx - big_f[i, j, 0]
             residual[j, 1] = gy + dy - big_f[i, j, 1]
             residual[j, 2] = gz + dz - big_f[i, j, 2]
-        change = _newton_move(i, residual, newton, big_f, positions, velocities, h, abar, a)
+        change = _newton_move(i, residual, newton, pivots, big_f, positions, velocities, h, abar, a)
         ok[i] = ok[i] and math.isfinite(change) and change < divergence_fraction * rn[i]
         converged[i] = ok[i] and change <= rtol * rn[i]
         going[k] = ok[i] and not converged[i]
@@ -165,7 +212,8 @@ def node_density(todo, positions, r_ref, up, alt_ref, log_rho, stencil_m, refres
 @njit(cache=True)
 def newton_matrices(h, r, v, rho, drag, up, scale_height_m, bc, corotating, abar, a):
     """The simplified-Newton matrices I - h^2 Abar (x) dA/dR - h A (x) dA/dV, (m, 3s, 3s), of
-    :func:`.collocation._newton_inverse` (its docstring: the terms kept), before inversion."""
+    :func:`.collocation._newton_inverse` (its docstring: the terms kept), before their inversion (or
+    LU factors, :func:`lu_factor`, in the propagator)."""
     m, s = r.shape[0], r.shape[1]
     mat = np.zeros((m, 3 * s, 3 * s))
     jac_r = np.empty((3, 3))
@@ -364,20 +412,20 @@ def predictor_start(r0, v0, t0, h, c, abar, a, rho_last, alt_last, scale_height_
 
 
 @njit(cache=True)
-def predictor_loop(positions, velocities, big_f, newton, h, abar, a, drag_guess, include_j2, rn, ok, tolerance, max_iterations):
+def predictor_loop(positions, velocities, big_f, newton, pivots, h, abar, a, drag_guess, include_j2, rn, ok, tolerance, max_iterations):
     """The predictor's iterations (:func:`predictor_iterations`) until no step moves by more than
     ``tolerance`` or ``max_iterations`` are done; each step stops once its nodes settle."""
     todo = np.arange(positions.shape[0])
     for _ in range(max_iterations):
-        going = predictor_iterations(todo, positions, velocities, big_f, newton, h, abar, a, drag_guess, include_j2, rn, ok,
-                                     tolerance)
+        going = predictor_iterations(todo, positions, velocities, big_f, newton, pivots, h, abar, a, drag_guess, include_j2, rn,
+                                     ok, tolerance)
         if not going.any():
             break
         todo = todo[going]
 
 
 @njit(cache=True)
-def corrector_sweeps(todo, iterations, positions, velocities, big_f, newton, h, abar, a, r_ref, up, alt_ref, log_rho, stencil_m,
+def corrector_sweeps(todo, iterations, positions, velocities, big_f, newton, pivots, h, abar, a, r_ref, up, alt_ref, log_rho, stencil_m,
                      refresh_m, live, bc, include_j2, corotating, rn, ok, converged, divergence_fraction, rtol, alt):
     """Up to ``iterations`` iterations of the corrector for the steps ``todo``: the density at the
     nodes from their stencil (:func:`node_density`, the altitudes into ``alt`` (m, s)), then
@@ -392,8 +440,8 @@ def corrector_sweeps(todo, iterations, positions, velocities, big_f, newton, h, 
         for k in range(todo.size):
             for j in range(alt.shape[1]):
                 alt[todo[k], j] = alt_todo[k, j]
-        going = corrector_iterations(todo, positions, velocities, big_f, newton, h, abar, a, rho, bc, include_j2, corotating,
-                                     rn, ok, converged, divergence_fraction, rtol)
+        going = corrector_iterations(todo, positions, velocities, big_f, newton, pivots, h, abar, a, rho, bc, include_j2,
+                                     corotating, rn, ok, converged, divergence_fraction, rtol)
         if not going.any():
             return todo[:0], it + 1, rho, alt_todo, stale, True
         todo = todo[going]

@@ -12,7 +12,7 @@ from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
 from .collocation import _Arc, _collocation, _first_crossing, _Nodes
 from .density_kernels import track_points
-from .kernels import (corrector_iterations, corrector_sweeps, node_density, predictor_loop,
+from .kernels import (corrector_iterations, corrector_sweeps, lu_factor, node_density, predictor_loop,
                       predictor_start, refreshed_newton_matrices, step_sizes)
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
@@ -249,19 +249,20 @@ class _Group:
     def _predict(self, step: _Step) -> tuple[_Nodes, np.ndarray]:
         """Predictor: two-body arcs through the nodes and the drag there, with the last density
         carried to the arcs' altitudes by the last scale height, as the first guess; then the
-        nodes converged with that guessed drag, so that one NRLMSIS call sees them. Simplified-Newton iterations (two-body gravity gradient, the guessed
-        drag's Jacobians) stop once no node moves by more than PREDICTOR_TOLERANCE_FRACTION
-        x ``density_refresh_m``. Returns the nodes and which cases stayed finite and between
-        half and twice the start radius (m,); the others are reset."""
+        nodes converged with that guessed drag, so that one NRLMSIS call sees them.
+        Simplified-Newton iterations (two-body gravity gradient, the guessed drag's Jacobians)
+        stop once no node moves by more than PREDICTOR_TOLERANCE_FRACTION x ``density_refresh_m``.
+        Returns the nodes and which cases stayed finite and between half and twice the start
+        radius (m,); the others are reset."""
         act, settings, col = step.act, self.settings, self.col
         t, base, big_f, positions, velocities, drag_guess, matrices = predictor_start(
             step.r0, step.v0, step.t0, step.h, col.c, col.abar, col.a, self.rho_last[act], self.alt_last[act],
             self.scale_height[act], step.bc, self.corotating, self.include_j2)
         nodes = _Nodes.of_arrays(col, step.h, t, base, big_f, positions, velocities)
-        nodes.newton = np.linalg.inv(matrices)
+        nodes.newton, nodes.pivots = lu_factor(matrices)
         ok = np.ones(act.size, bool)
-        predictor_loop(nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h, col.abar, col.a, drag_guess,
-                       self.include_j2, step.rn, ok, PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m,
+        predictor_loop(nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h, col.abar, col.a,
+                       drag_guess, self.include_j2, step.rn, ok, PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m,
                        settings.max_iterations)
         if not ok.all():
             nodes.reset(~ok, step.v0)
@@ -287,7 +288,8 @@ class _Group:
         col, left = self.col, settings.max_iterations
         while left > 0:
             todo, done, rho, alt_todo, stale, finished = corrector_sweeps(
-                todo, left, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h, col.abar, col.a, *stencil,
+                todo, left, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h, col.abar, col.a,
+                *stencil,
                 self.density.stencil, settings.density_refresh_m, live, step.bc, self.include_j2, self.corotating, step.rn, ok,
                 converged, DIVERGENCE_FRACTION, settings.iteration_rtol, alt)
             left -= done
@@ -295,7 +297,7 @@ class _Group:
                 break
             # a live step's nodes left their stencil: NRLMSIS there afresh, then this iteration's corrector
             rho, alt[todo] = self._fresh_density(step, nodes, stencil, live, todo, rho, alt_todo, stale)
-            going = corrector_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h,
+            going = corrector_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h,
                                          col.abar, col.a, rho, step.bc, self.include_j2, self.corotating, step.rn,
                                          ok, converged, DIVERGENCE_FRACTION, settings.iteration_rtol)
             left -= 1
@@ -312,7 +314,7 @@ class _Group:
         g, matrices = refreshed_newton_matrices(nodes.positions, nodes.velocities, *stencil, self.density.stencil, step.bc,
                                                 self.corotating, step.h, step.speed2, col.abar, col.a, NEWTON_DRAG_SHARE)
         if g.size:
-            nodes.newton[g] = np.linalg.inv(matrices)
+            nodes.newton[g], nodes.pivots[g] = lu_factor(matrices)
 
     def _fresh_density(self, step: _Step, nodes: _Nodes, stencil, live, todo, rho, alt, stale):
         """Density (kg/m^3) and geodetic altitude (m) at the nodes of the steps ``todo`` (k,),

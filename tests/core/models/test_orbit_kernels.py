@@ -11,8 +11,8 @@ from idsice_core.models.orbit import paper_table3_case, propagate_deorbit
 from idsice_core.models.orbit.collocation import _collocation, _first_crossing, _newton_inverse
 from idsice_core.models.orbit.epoch import _geodetic_terms, geodetic_from_cylindrical
 from idsice_core.models.orbit.forces import air_relative_velocity
-from idsice_core.models.orbit.kernels import (corrector_iterations, corrector_sweeps, node_density, predictor_iterations,
-                                                predictor_loop, predictor_start, step_sizes)
+from idsice_core.models.orbit.kernels import (_newton_move, corrector_iterations, corrector_sweeps, lu_factor, node_density,
+                                                predictor_iterations, predictor_loop, predictor_start, step_sizes)
 from idsice_core.models.orbit.track_density import TrackDensity
 
 RNG = np.random.default_rng(26)
@@ -174,15 +174,15 @@ def test_compiled_loops_are_the_single_iterations():
     args = (r0, v0, t0, h, col.c, col.abar, col.a, np.array([3e-12]), np.array([330e3]), np.array([50e3]), np.array([70.4]), True, True)
     first = predictor_start(*args)
     again = [x.copy() for x in first]
-    newton = np.linalg.inv(first[-1])
+    newton, pivots = lu_factor(first[-1])
     ok, ok_loop = np.ones(1, bool), np.ones(1, bool)
     todo = np.arange(1)
     for _ in range(30):
-        going = predictor_iterations(todo, again[3], again[4], again[2], newton, h, col.abar, col.a, again[5], True, rn, ok, 100.0)
+        going = predictor_iterations(todo, again[3], again[4], again[2], newton, pivots, h, col.abar, col.a, again[5], True, rn, ok, 100.0)
         if not going.any():
             break
         todo = todo[going]
-    predictor_loop(first[3], first[4], first[2], newton, h, col.abar, col.a, first[5], True, rn, ok_loop, 100.0, 30)
+    predictor_loop(first[3], first[4], first[2], newton, pivots, h, col.abar, col.a, first[5], True, rn, ok_loop, 100.0, 30)
     for got, expected in zip(first[2:5], again[2:5]):
         np.testing.assert_array_equal(got, expected)
     density = TrackDensity.for_cases([case])
@@ -191,12 +191,27 @@ def test_compiled_loops_are_the_single_iterations():
     converged, converged_loop, alt = np.zeros(1, bool), np.zeros(1, bool), np.empty((1, 12))
     for _ in range(30):
         rho = node_density(np.arange(1), nodes[1], *stencil, density.stencil, 1e9, np.zeros(1, bool))[0]
-        if not corrector_iterations(np.arange(1), nodes[1], nodes[2], nodes[0], newton, h, col.abar, col.a, rho, np.array([70.4]),
+        if not corrector_iterations(np.arange(1), nodes[1], nodes[2], nodes[0], newton, pivots, h, col.abar, col.a, rho, np.array([70.4]),
                                     True, True, rn, ok, converged, 0.01, 1e-10).any():
             break
-    todo, done, *_, finished = corrector_sweeps(np.arange(1), 30, first[3], first[4], first[2], newton, h, col.abar, col.a, *stencil,
+    todo, done, *_, finished = corrector_sweeps(np.arange(1), 30, first[3], first[4], first[2], newton, pivots, h, col.abar, col.a, *stencil,
                                                 density.stencil, 1e9, np.zeros(1, bool), np.array([70.4]), True, True, rn, ok_loop,
                                                 converged_loop, 0.01, 1e-10, alt)
     assert finished and todo.size == 0 and (converged_loop[0], ok_loop[0]) == (converged[0], ok[0]) == (True, True)
     for got, expected in zip(first[2:5], nodes):
         np.testing.assert_array_equal(got, expected)
+
+
+def test_lu_factors_solve_as_the_inverse():
+    """The Newton moves by LU factors (lu_factor, _newton_move) against numpy's inverse of the same matrix."""
+    col = _collocation(12)
+    m = 3
+    mat = np.eye(36)[None] + 0.05 * RNG.normal(size=(m, 36, 36))
+    mat[1] = mat[1][::-1]  # needs row swaps
+    lu, pivots = lu_factor(mat)
+    residual = RNG.normal(size=(12, 3))
+    for i in range(m):
+        big_f, positions, velocities = np.zeros((m, 12, 3)), np.zeros((m, 12, 3)), np.zeros((m, 12, 3))
+        _newton_move(i, residual, lu, pivots, big_f, positions, velocities, np.full(m, 100.0), col.abar, col.a)
+        expected = (np.linalg.inv(mat[i]) @ residual.ravel()).reshape(12, 3)
+        np.testing.assert_allclose(big_f[i], expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
