@@ -35,7 +35,7 @@ from .epoch import geodetic_point
 from .forces import air_point, drag_point, gravity_point
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # a zero pivot divides to infinity, not to an exception
 def lu_factor(mat):
     """LU factors with partial pivoting of the matrices ``mat`` (m, n, n): the factors (m, n, n), L
     (unit diagonal, below) and U in one array, and the row swapped with row k at step k (m, n). A
@@ -64,7 +64,7 @@ def lu_factor(mat):
     return lu, pivots
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _newton_move(i, residual, newton, pivots, big_f, positions, velocities, h, abar, a):
     """One simplified-Newton move of step ``i``: F += M^-1 residual (M's LU factors ``newton`` and
     ``pivots``, :func:`lu_factor`), and the nodes with it; returns the largest position change, m

@@ -215,3 +215,12 @@ def test_lu_factors_solve_as_the_inverse():
         _newton_move(i, residual, lu, pivots, big_f, positions, velocities, np.full(m, 100.0), col.abar, col.a)
         expected = (np.linalg.inv(mat[i]) @ residual.ravel()).reshape(12, 3)
         np.testing.assert_allclose(big_f[i], expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_a_singular_newton_matrix_gives_a_non_finite_move():
+    """A zero pivot (a singular matrix) makes the move non-finite, so that the step is redone, not an exception."""
+    col = _collocation(12)
+    lu, pivots = lu_factor(np.zeros((1, 36, 36)))
+    big_f, positions, velocities = np.zeros((1, 12, 3)), np.zeros((1, 12, 3)), np.zeros((1, 12, 3))
+    change = _newton_move(0, np.ones((12, 3)), lu, pivots, big_f, positions, velocities, np.full(1, 100.0), col.abar, col.a)
+    assert np.isnan(change)
