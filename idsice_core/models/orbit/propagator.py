@@ -12,8 +12,8 @@ from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
 from .collocation import _Arc, _collocation, _first_crossing, _Nodes
 from .density_kernels import track_points
-from .kernels import (corrector_iterations, corrector_sweeps, lu_factor, node_density, predictor_loop,
-                      predictor_start, refreshed_newton_matrices, step_sizes)
+from .kernels import corrector_iterations, lu_factor, node_density
+from .step_kernels import corrector_sweeps, predictor_loop, predictor_start, refreshed_newton_matrices, step_sizes
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
 

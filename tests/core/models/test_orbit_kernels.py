@@ -11,8 +11,8 @@ from idsice_core.models.orbit import paper_table3_case, propagate_deorbit
 from idsice_core.models.orbit.collocation import _collocation, _first_crossing, _newton_inverse
 from idsice_core.models.orbit.epoch import _geodetic_terms, geodetic_from_cylindrical
 from idsice_core.models.orbit.forces import air_relative_velocity
-from idsice_core.models.orbit.kernels import (_newton_move, corrector_iterations, corrector_sweeps, lu_factor, node_density,
-                                                predictor_iterations, predictor_loop, predictor_start, step_sizes)
+from idsice_core.models.orbit.kernels import _newton_move, corrector_iterations, lu_factor, node_density, predictor_iterations
+from idsice_core.models.orbit.step_kernels import corrector_sweeps, predictor_loop, predictor_start, step_sizes
 from idsice_core.models.orbit.track_density import TrackDensity
 
 RNG = np.random.default_rng(26)
