@@ -71,9 +71,10 @@ def _newton_inverse(col: _Collocation, h, r, v, rho, drag, up, scale_height_m, b
     return np.linalg.inv(mat)
 
 
-def _dense_state(col: _Collocation, r0, v0, h, big_f, theta):
-    """Position and velocity on the collocation polynomial at fractions ``theta`` (k,) of the step."""
-    w1, w2 = col.integrals(theta)  # (k, s)
+def _dense_state(col: _Collocation, r0, v0, h, big_f, theta, weights=None):
+    """Position and velocity on the collocation polynomial at fractions ``theta`` (k,) of the step
+    (``weights``: their :meth:`_Collocation.integrals`, when the caller has them already)."""
+    w1, w2 = col.integrals(theta) if weights is None else weights  # (k, s)
     r = r0 + (theta * h)[:, None] * v0 + (h * h)[:, None] * (w2[:, None, :] @ big_f)[:, 0]
     v = v0 + h[:, None] * (w1[:, None, :] @ big_f)[:, 0]
     return r, v
@@ -100,8 +101,8 @@ class _Nodes:
     """The unknowns of collocation steps from r0 (m, 3), m, v0 (m, 3), m/s, at t0 (m,), s,
     of length h (m,), s: the forces F (m, s, 3), m/s^2, at the nodes, and the node
     positions R = base + h^2 Abar F, m, and velocities V = v0 + h A F, m/s, they give.
-    ``t`` (m, s): the nodes' times, s. ``newton``: the inverse of the simplified-Newton
-    matrix (:func:`_newton_inverse`), (m, 3s, 3s), set by the caller."""
+    ``t`` (m, s): the nodes' times, s. ``newton``, ``pivots``: the LU factors of the
+    simplified-Newton matrix (:func:`.kernels.lu_factor`), (m, 3s, 3s) and (m, 3s), set by the caller."""
 
     def __init__(self, col: _Collocation, r0, v0, t0, h, big_f: np.ndarray) -> None:
         self.col = col
@@ -113,6 +114,16 @@ class _Nodes:
         self.positions = self.base + self.h2 * (col.abar @ big_f)
         self.velocities = v0[:, None, :] + h[:, None, None] * (col.a @ big_f)
         self.newton: np.ndarray | None = None
+        self.pivots: np.ndarray | None = None
+
+    @classmethod
+    def of_arrays(cls, col: _Collocation, h, t, base, big_f, positions, velocities) -> "_Nodes":
+        """Nodes whose arrays were computed together (:func:`.kernels.predictor_start`)."""
+        nodes = cls.__new__(cls)
+        nodes.col, nodes.h, nodes.t, nodes.base, nodes.big_f = col, h, t, base, big_f
+        nodes.h2 = (h * h)[:, None, None]
+        nodes.positions, nodes.velocities, nodes.newton, nodes.pivots = positions, velocities, None, None
+        return nodes
 
     def reset(self, where: np.ndarray, v0: np.ndarray) -> None:
         """Straight-line nodes with F = 0 where the iteration diverged: the arrays stay
@@ -143,6 +154,7 @@ class _Arc:
         v1 = self.v0 + h[:, None] * (col.b @ self.big_f)
         return r1, v1, self.t0 + h
 
-    def state_at(self, col: _Collocation, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Position (m) and velocity (m/s) at fractions ``theta`` (k,) of the steps."""
-        return _dense_state(col, self.r0, self.v0, self.h, self.big_f, theta)
+    def state_at(self, col: _Collocation, theta: np.ndarray, weights=None) -> tuple[np.ndarray, np.ndarray]:
+        """Position (m) and velocity (m/s) at fractions ``theta`` (k,) of the steps (``weights``: as
+        :func:`_dense_state`'s)."""
+        return _dense_state(col, self.r0, self.v0, self.h, self.big_f, theta, weights)

@@ -7,14 +7,13 @@ from typing import Sequence
 
 import numpy as np
 
-from ...constants import MU_EARTH
 from ...errors import NumericalError, OrbitError, check_range
 from ..space_weather import SpaceWeather
 from .case import DEFAULT_SETTINGS, DeorbitCase, IntegratorSettings
-from .collocation import _Arc, _collocation, _first_crossing, _newton_inverse, _Nodes
-from .epoch import _geodetic_up, geodetic_from_cylindrical
-from .forces import gravity_acceleration
-from .kernels import corrector_iterations, drag_share, guessed_drag, node_density, predictor_iterations
+from .collocation import _Arc, _collocation, _first_crossing, _Nodes
+from .density_kernels import track_points
+from .kernels import corrector_iterations, lu_factor, node_density
+from .step_kernels import corrector_sweeps, predictor_loop, predictor_start, refreshed_newton_matrices, step_sizes
 from .deorbit_result import DeorbitResult, _format_duration, _result_of, _SeriesRecorder
 from .track_density import TrackDensity
 
@@ -190,41 +189,22 @@ class _Group:
 
     # --- step control ----------------------------------------------------------------------------
     def _choose_step(self) -> _Step | None:
-        """The next trial step of the active cases, or None if some of them failed: the
-        orbit became unbound, the step fell below ``min_step_s`` or the step budget is spent."""
+        """The next trial step of the active cases (its size: :func:`.kernels.step_sizes`), or None
+        if some of them failed: the orbit became unbound, the step fell below ``min_step_s`` or
+        the step budget is spent."""
         act = np.flatnonzero(self.active)
-        r0, v0, t0 = self.r[act], self.v[act], self.t[act]
-        rn = np.linalg.norm(r0, axis=1)
-        speed2 = np.sum(v0 * v0, axis=1)
-        inv_a = 2.0 / rn - speed2 / MU_EARTH
+        settings = self.settings
+        r0, v0, t0, rn, speed2, inv_a, period, h = step_sizes(
+            act, self.r, self.v, self.t, self.rho_last, self.bc, self.up_last, self.alt_last, self.scale_height, self.h_cap,
+            self.t_max, settings.steps_per_revolution, settings.drag_step_fraction, settings.plunge_alt_m,
+            settings.plunge_scale_height_step_fraction, settings.scale_height_step_fraction)
         if np.any(inv_a <= 0.0):
             bad = act[inv_a <= 0.0]
             self._fail(bad, ["failed: the orbit became unbound"] * bad.size)
             return None
-        period = 2.0 * np.pi * np.sqrt(inv_a ** -3 / MU_EARTH)
-        h = self._step_size(act, v0, t0, speed2, period)
         if self._fail_below_floor(act, t0, h) or self._fail_over_budget(act, period):
             return None
         return _Step(act, r0, v0, t0, rn, speed2, self.bc[act], h)
-
-    def _step_size(self, act, v0, t0, speed2, period) -> np.ndarray:
-        """Step, s: the smallest of a fraction of the osculating ``period`` (s), of the drag
-        time v/|a_drag| and of the time H/|dh/dt| to cross a scale height (a smaller fraction
-        below ``plunge_alt_m``), the cap left by rejected steps, and the time left."""
-        settings = self.settings
-        speed = np.sqrt(speed2)
-        a_drag = 0.5 * self.rho_last[act] * self.bc[act] * speed2
-        hdot = np.abs(np.sum(self.up_last[act] * v0, axis=1))
-        fraction = np.where(self.alt_last[act] < settings.plunge_alt_m, settings.plunge_scale_height_step_fraction,
-                            settings.scale_height_step_fraction)
-        with np.errstate(divide="ignore", over="ignore"):  # no drag: those limits are infinite
-            return np.minimum.reduce([
-                period / settings.steps_per_revolution,
-                settings.drag_step_fraction * speed / np.maximum(a_drag, 1e-300),
-                np.where(self.bc[act] > 0.0, fraction * self.scale_height[act] / np.maximum(hdot, 1e-300), np.inf),
-                self.h_cap[act],
-                self.t_max[act] - t0,
-            ])
 
     def _fail_below_floor(self, act, t0, h) -> bool:
         """Fails the cases whose step ``h`` (s) fell below ``min_step_s`` with more time than
@@ -266,35 +246,24 @@ class _Group:
         return accepted
 
     # --- predictor -------------------------------------------------------------------------------
-    def _guess_drag(self, step: _Step):
-        """Two-body arcs through the nodes, and the drag there (m/s^2, (m, s, 3)) with the last
-        density carried to the arcs' altitudes by the last scale height: the first guess."""
-        act = step.act
-        return guessed_drag(step.r0, step.v0, step.h, self.col.c, self.rho_last[act], self.alt_last[act], self.scale_height[act],
-                            step.bc, self.corotating)
-
     def _predict(self, step: _Step) -> tuple[_Nodes, np.ndarray]:
-        """Predictor: the nodes converged with the guessed drag, so that one NRLMSIS call
-        sees them. Simplified-Newton iterations (two-body gravity gradient, the guessed
-        drag's Jacobians) stop once no node moves by more than PREDICTOR_TOLERANCE_FRACTION
-        x ``density_refresh_m``. Returns the nodes and which cases stayed finite and between
-        half and twice the start radius (m,); the others are reset."""
-        act, settings = step.act, self.settings
-        kepler_r, rho_guess, drag_guess = self._guess_drag(step)
-        nodes = _Nodes(self.col, step.r0, step.v0, step.t0, step.h,
-                       gravity_acceleration(kepler_r, self.include_j2) + drag_guess)
-        nodes.newton = _newton_inverse(self.col, step.h, nodes.positions, nodes.velocities, rho_guess, drag_guess,
-                                       nodes.positions / np.linalg.norm(nodes.positions, axis=-1, keepdims=True),
-                                       self.scale_height[act][:, None], step.bc, self.corotating)
+        """Predictor: two-body arcs through the nodes and the drag there, with the last density
+        carried to the arcs' altitudes by the last scale height, as the first guess; then the
+        nodes converged with that guessed drag, so that one NRLMSIS call sees them.
+        Simplified-Newton iterations (two-body gravity gradient, the guessed drag's Jacobians)
+        stop once no node moves by more than PREDICTOR_TOLERANCE_FRACTION x ``density_refresh_m``.
+        Returns the nodes and which cases stayed finite and between half and twice the start
+        radius (m,); the others are reset."""
+        act, settings, col = step.act, self.settings, self.col
+        t, base, big_f, positions, velocities, drag_guess, matrices = predictor_start(
+            step.r0, step.v0, step.t0, step.h, col.c, col.abar, col.a, self.rho_last[act], self.alt_last[act],
+            self.scale_height[act], step.bc, self.corotating, self.include_j2)
+        nodes = _Nodes.of_arrays(col, step.h, t, base, big_f, positions, velocities)
+        nodes.newton, nodes.pivots = lu_factor(matrices)
         ok = np.ones(act.size, bool)
-        todo = np.arange(act.size)  # the steps still iterating; each stops once its nodes settle
-        tolerance = PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m
-        for _ in range(settings.max_iterations):
-            going = predictor_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h,
-                                         self.col.abar, self.col.a, drag_guess, self.include_j2, step.rn, ok, tolerance)
-            if not going.any():
-                break
-            todo = todo[going]
+        predictor_loop(nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h, col.abar, col.a,
+                       drag_guess, self.include_j2, step.rn, ok, PREDICTOR_TOLERANCE_FRACTION * settings.density_refresh_m,
+                       settings.max_iterations)
         if not ok.all():
             nodes.reset(~ok, step.v0)
         return nodes, ok
@@ -316,11 +285,22 @@ class _Group:
         alt = np.empty(nodes.t.shape)
         live = ok & drag_on
         todo = np.arange(m)  # the steps still iterating: a converged step stops, whatever the others do
-        for _ in range(settings.max_iterations):
-            rho, alt[todo] = self._density_at_nodes(step, nodes, stencil, live, todo)
-            going = corrector_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, step.h,
-                                         self.col.abar, self.col.a, rho, step.bc, self.include_j2, self.corotating, step.rn,
+        col, left = self.col, settings.max_iterations
+        while left > 0:
+            todo, done, rho, alt_todo, stale, finished = corrector_sweeps(
+                todo, left, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h, col.abar, col.a,
+                *stencil,
+                self.density.stencil, settings.density_refresh_m, live, step.bc, self.include_j2, self.corotating, step.rn, ok,
+                converged, DIVERGENCE_FRACTION, settings.iteration_rtol, alt)
+            left -= done
+            if finished:
+                break
+            # a live step's nodes left their stencil: NRLMSIS there afresh, then this iteration's corrector
+            rho, alt[todo] = self._fresh_density(step, nodes, stencil, live, todo, rho, alt_todo, stale)
+            going = corrector_iterations(todo, nodes.positions, nodes.velocities, nodes.big_f, nodes.newton, nodes.pivots, step.h,
+                                         col.abar, col.a, rho, step.bc, self.include_j2, self.corotating, step.rn,
                                          ok, converged, DIVERGENCE_FRACTION, settings.iteration_rtol)
+            left -= 1
             if not going.any():
                 break
             todo = todo[going]
@@ -330,30 +310,24 @@ class _Group:
         """Rebuilds the Newton matrix with the evaluated drag for the cases where the drag's
         terms in it (h^2 |a_drag| / H + 2 h |a_drag| / v) exceed NEWTON_DRAG_SHARE (each case
         on its own: its iterates do not depend on the rest of the batch)."""
-        h = step.h
-        everything = np.arange(h.size)
-        rho = node_density(everything, nodes.positions, *stencil, self.density.stencil, 0.0, np.zeros(h.size, bool))[0]
-        scale = self.density.scale_height(stencil)
-        drag, drag_size = drag_share(nodes.positions, nodes.velocities, rho, step.bc, self.corotating, scale, h, step.speed2)
-        g = np.flatnonzero(drag_size > NEWTON_DRAG_SHARE)
+        col = self.col
+        g, matrices = refreshed_newton_matrices(nodes.positions, nodes.velocities, *stencil, self.density.stencil, step.bc,
+                                                self.corotating, step.h, step.speed2, col.abar, col.a, NEWTON_DRAG_SHARE)
         if g.size:
-            nodes.newton[g] = _newton_inverse(self.col, h[g], nodes.positions[g], nodes.velocities[g], rho[g], drag[g],
-                                              stencil[1][g], scale[g], step.bc[g], self.corotating)
+            nodes.newton[g], nodes.pivots[g] = lu_factor(matrices)
 
-    def _density_at_nodes(self, step: _Step, nodes: _Nodes, stencil, live, todo):
+    def _fresh_density(self, step: _Step, nodes: _Nodes, stencil, live, todo, rho, alt, stale):
         """Density (kg/m^3) and geodetic altitude (m) at the nodes of the steps ``todo`` (k,),
-        each (k, s), from the stencil. For the ``live`` steps (m,) a node more than
-        ``density_refresh_m`` horizontally, or twice the stencil vertically, from where its
-        density was evaluated gets a fresh NRLMSIS stencil (written into ``stencil``)."""
+        each (k, s), from the stencil, where ``stale`` (k,) steps (``live`` steps with a node
+        more than ``density_refresh_m`` horizontally, or twice the stencil vertically, from
+        where its density was evaluated) get a fresh NRLMSIS stencil (written into ``stencil``)."""
         stencil_m, refresh_m = self.density.stencil, self.settings.density_refresh_m
-        rho, alt, stale = node_density(todo, nodes.positions, *stencil, stencil_m, refresh_m, live)
-        if stale.any():
-            g = np.flatnonzero(stale)
-            steps = todo[g]
-            fresh = self._air(step.act[steps], nodes.positions[steps], nodes.t[steps])
-            for part, new in zip(stencil, fresh):
-                part[steps] = new
-            rho[g], alt[g] = node_density(steps, nodes.positions, *stencil, stencil_m, refresh_m, live)[:2]
+        g = np.flatnonzero(stale)
+        steps = todo[g]
+        fresh = self._air(step.act[steps], nodes.positions[steps], nodes.t[steps])
+        for part, new in zip(stencil, fresh):
+            part[steps] = new
+        rho[g], alt[g] = node_density(steps, nodes.positions, *stencil, stencil_m, refresh_m, live)[:2]
         return rho, alt
 
     # --- the end of a step -------------------------------------------------------------------------
@@ -361,17 +335,22 @@ class _Group:
         """Ends the accepted steps: at the re-entry where a step reaches the end altitude (at a
         node, whose interpolated altitude is mm-accurate, or at its end), else at the step's
         end, where the next step starts."""
-        g = np.flatnonzero(accepted)
-        arc = _Arc(step.act[g], step.r0[g], step.v0[g], step.t0[g], step.h[g], nodes.big_f[g])
+        everyone = bool(accepted.all())  # the usual pass: no indexing of the steps' arrays
+        g = np.arange(accepted.size) if everyone else np.flatnonzero(accepted)
+        arc = (_Arc(step.act, step.r0, step.v0, step.t0, step.h, nodes.big_f) if everyone else
+               _Arc(step.act[g], step.r0[g], step.v0[g], step.t0[g], step.h[g], nodes.big_f[g]))
         r1, v1, t1 = arc.end(self.col)
-        lat1, alt1 = geodetic_from_cylindrical(np.hypot(r1[:, 0], r1[:, 1]), r1[:, 2])
-        crossing = (np.min(node_alt[g], axis=1) <= self.end_alt[arc.idx]) | (alt1 <= self.end_alt[arc.idx])
-        if np.any(crossing):
-            self._reenter(arc[np.flatnonzero(crossing)])
-        keep = np.flatnonzero(~crossing)
+        _, alt1, _, up1 = (x[:, 0] for x in track_points(np.ascontiguousarray(r1)[:, None, :]))
+        end_alt = self.end_alt[arc.idx]
+        crossing = (np.min(node_alt if everyone else node_alt[g], axis=1) <= end_alt) | (alt1 <= end_alt)
         # step control from the last node (closest to the end of the step)
+        if not crossing.any():
+            self._advance(arc, r1, v1, t1, tuple(x[g, -1:] for x in stencil), up1)
+            return
+        self._reenter(arc[np.flatnonzero(crossing)])
+        keep = np.flatnonzero(~crossing)
         last = tuple(x[g[keep], -1:] for x in stencil)
-        self._advance(arc[keep], r1[keep], v1[keep], t1[keep], last, lat1[keep])
+        self._advance(arc[keep], r1[keep], v1[keep], t1[keep], last, up1[keep])
 
     def _reenter(self, arc: _Arc) -> None:
         """Terminal event: the cases of ``arc`` end at the first time their geodetic altitude
@@ -386,15 +365,15 @@ class _Group:
         self.series.record_inside(arc, theta)
         self.series.record(arc.idx, tc, rc, vc)
 
-    def _advance(self, arc: _Arc, r1, v1, t1, last, lat1) -> None:
+    def _advance(self, arc: _Arc, r1, v1, t1, last, up1) -> None:
         """The cases of ``arc`` move to their steps' end (r1, m; v1, m/s; t1, s) and their step
         cap doubles; the air of the last node (``last``) and the vertical at the end (geodetic
-        latitude ``lat1``, rad) steer the next step. Cases at their time limit end there."""
+        vertical ``up1`` (k, 3)) steer the next step. Cases at their time limit end there."""
         kk = arc.idx
         self.r[kk], self.v[kk], self.t[kk] = r1, v1, t1
         self.n_steps[kk] += 1
         self.h_cap[kk] = np.minimum(2.0 * self.h_cap[kk], np.inf)
-        self._keep_air(kk, last, _geodetic_up(lat1, np.arctan2(r1[:, 1], r1[:, 0])))
+        self._keep_air(kk, last, up1)
         self.series.record_inside(arc, np.ones(kk.size))
         self.series.record(kk, t1, r1, v1)
         out_of_time = kk[self.t[kk] >= self.t_max[kk] * (1.0 - 1e-12)]

@@ -12,7 +12,10 @@ from ...errors import OrbitError
 from .. import atmosphere as _atmosphere
 from ..environment import DEFAULT_EPOCH
 from ..space_weather import CaseIndices, SpaceWeather
-from .epoch import _geodetic_up, geodetic_from_cylindrical, gmst_rad, parse_epoch
+from .epoch import gmst_rad, parse_epoch
+from .. import atmosphere_kernels as _msis
+from ..atmosphere_kernels import stencil_table
+from .density_kernels import nrlmsis_stencil, stencil_log_density, track_points
 from .kernels import _interpolate_terms
 
 AtmosphereName = Literal["nrlmsis2.1", "exponential"]
@@ -77,11 +80,12 @@ class TrackDensity:
         slope (a straight line in log(rho) through their value): p + 2 NRLMSIS points per case
         instead of 3 p.
         """
-        rho_xy = np.hypot(r[..., 0], r[..., 1])
-        lat, alt = geodetic_from_cylindrical(rho_xy, r[..., 2])
-        right_ascension = np.arctan2(r[..., 1], r[..., 0])
-        up = _geodetic_up(lat, right_ascension)
         p = r.shape[1]
+        if self.model == "nrlmsis2.1" and (not self.last_node_only or p == 1):
+            compiled = self._nrlmsis_stencil(cases, r, t)
+            if compiled is not None:
+                return compiled
+        lat, alt, right_ascension, up = track_points(np.ascontiguousarray(r, float))
         if not self.last_node_only or p == 1:
             heights = alt[..., None] + self.offsets  # (k, p, 3)
             return r.copy(), up, alt, self.log_density(cases, lat, right_ascension, t, heights)
@@ -96,6 +100,32 @@ class TrackDensity:
         half_rise = 0.5 * (above - below)[:, None]  # the last point's slope times the offset
         log_rho = np.stack([centre - half_rise, centre, centre + half_rise], axis=-1)
         log_rho[:, -1, 0], log_rho[:, -1, 2] = below, above
+        return r.copy(), up, alt, log_rho
+
+    def _nrlmsis_stencil(self, cases, r, t):
+        """:meth:`evaluate` of NRLMSIS at every point's three heights, in two compiled passes around
+        the Fortran routine (:func:`.kernels.nrlmsis_stencil`, :func:`.kernels.stencil_log_density`):
+        the numpy road's numbers; None where that road must run (a non-finite input, or a pymsis
+        without the internals), so that it gives its own result or error."""
+        cases = np.asarray(cases)
+        t = np.asarray(t, float)
+        shape = t.shape
+        if self.indices.constant:  # one row of indices a case (CaseIndices' values, without its broadcasting)
+            rows = self.indices.parameters[cases]
+            f107, f107a, history = rows[:, 0:1].copy(), rows[:, 1:2].copy(), None
+            aps = np.repeat(rows[:, None, 6:7], 7, axis=-1)
+        else:
+            f107, f107a, ap = (_msis.owned(_as_shape(x, shape)) for x in self.indices(cases, t))
+            history = self.indices.ap_history(cases, t)
+            aps = (np.repeat(ap[..., None], 7, axis=-1) if history is None
+                   else _msis.owned(np.broadcast_to(history, shape + (7,))))
+        lat, alt, up, heights, table, finite = nrlmsis_stencil(
+            _msis.owned(r), _msis.owned(t), self.theta0[cases], self.epochs_ns[cases], self.offsets, f107, f107a, aps,
+            OMEGA_EARTH, ATMOSPHERE_TOP_M)
+        out = _msis.run_table(table, history is not None) if finite else None
+        if out is None:
+            return None
+        log_rho = stencil_log_density(out, heights, _atmosphere.MSIS_MAX_TEMPERATURE_K, ATMOSPHERE_TOP_M, TOP_SCALE_HEIGHT_M)
         return r.copy(), up, alt, log_rho
 
     def log_density(self, cases: np.ndarray, lat: np.ndarray, right_ascension: np.ndarray, t: np.ndarray,
@@ -113,24 +143,46 @@ class TrackDensity:
             log_rho = np.log(_atmosphere.exponential_density(clipped.ravel())).reshape(clipped.shape)
         else:
             per_point = np.asarray(cases).reshape(np.shape(cases) + (1,) * (np.ndim(t) - np.ndim(cases)))
-            theta = self.theta0[per_point] + OMEGA_EARTH * t
-            lon = np.mod(right_ascension - theta + np.pi, 2.0 * np.pi) - np.pi
-            when = (self.epochs_ns[per_point] + np.round(t * 1e9).astype(np.int64)).astype("datetime64[ns]")
             if span is None:
                 f107, f107a, ap = self.indices(cases, t)
                 history = self.indices.ap_history(cases, t)
             else:
                 f107, f107a, ap = self.indices.span_means(cases, t, *span)
                 history = self.indices.span_ap_history(cases, *span)
-            shape, q = heights.shape, heights.shape[-1]
-            # the points' columns, each repeated for the q heights above them (NRLMSIS reuses its
-            # horizontal terms for consecutive points at one place and time: the q cost about one)
-            columns = [np.repeat(_as_shape(x, shape[:-1]).ravel(), q) for x in (lat, lon, when, f107, f107a, ap)]
-            flat_history = None if history is None else np.repeat(np.broadcast_to(history, shape[:-1] + (7,)).reshape(-1, 7), q, axis=0)
-            density = _atmosphere.nrlmsis_density_unchecked(clipped.ravel(), *columns, ap_history=flat_history)
-            log_rho = np.log(density).reshape(shape)
+            log_rho = self._nrlmsis_log_density(per_point, lat, right_ascension, t, clipped, f107, f107a, ap, history)
         # above the model's top, continue with a constant scale height
         return log_rho - np.maximum(heights - ATMOSPHERE_TOP_M, 0.0) / TOP_SCALE_HEIGHT_M
+
+    def _nrlmsis_log_density(self, per_point, lat, right_ascension, t, clipped, f107, f107a, ap, history) -> np.ndarray:
+        """log(rho) of NRLMSIS at the clipped geodetic heights (..., q) above the points (...): the
+        input table in one compiled pass (:func:`.atmosphere_kernels.stencil_table`), the points'
+        columns each repeated for the q heights above them (NRLMSIS reuses its horizontal terms
+        for consecutive points at one place and time: the q cost about one)."""
+        shape, q = clipped.shape, clipped.shape[-1]
+        flat = shape[:-1]
+        def column(x, dtype=float):
+            return _msis.owned(_as_shape(x, flat), dtype).ravel()
+
+        columns = [column(x) for x in (lat, right_ascension, t, f107, f107a)]
+        theta0, epochs = column(self.theta0[per_point]), column(self.epochs_ns[per_point], np.int64)
+        n = columns[0].size
+        if history is None:
+            aps = np.repeat(column(ap).reshape(n, 1), 7, axis=1)
+        else:
+            aps = _msis.owned(np.broadcast_to(history, flat + (7,))).reshape(n, 7)
+        table, finite = stencil_table(columns[0], columns[1], columns[2], theta0, epochs,
+                                      _msis.owned(clipped).reshape(n, q), columns[3], columns[4], aps, OMEGA_EARTH)
+        out = _msis.run_table(table, history is not None) if finite else None
+        if out is None:  # pymsis's own road (its error for a non-finite input)
+            lon = np.mod(columns[1] - (theta0 + OMEGA_EARTH * columns[2]) + np.pi, 2.0 * np.pi) - np.pi
+            when = (epochs + np.round(columns[2] * 1e9).astype(np.int64)).astype("datetime64[ns]")
+            point_columns = [np.repeat(x, q) for x in (columns[0], lon, when, columns[3], columns[4], aps[:, 0])]
+            density = _atmosphere.nrlmsis_density_unchecked(clipped.ravel(), *point_columns,
+                                                            ap_history=None if history is None else np.repeat(aps, q, axis=0))
+        else:
+            density = out[:, 0].astype(float)
+            density = np.where(_atmosphere._valid_states(density, out[:, 10].astype(float)), density, np.nan)
+        return np.log(density).reshape(shape)
 
     @staticmethod
     def vacuum(r: np.ndarray):
