@@ -20,7 +20,7 @@ from app.http import fairness
 from app.http.fairness import KeyFairness
 from app.server.main import create_app
 from app.settings import Settings
-from tests.app.threaded_server import threaded_server
+from tests.app.threaded_server import hold_the_first_update, threaded_live_server
 
 
 class Sessions:
@@ -142,12 +142,8 @@ def test_a_cancelled_waiter_passes_its_place_on():
 
 @pytest.fixture
 def server(tmp_path):
-    app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
-    try:
-        with threaded_server(app, limit_concurrency=1000) as (url, _):
-            yield url, app
-    finally:
-        app.state.live.worker.close()
+    with threaded_live_server(tmp_path) as served:
+        yield served
 
 
 def test_one_session_s_40_connections_are_served_a_few_at_a_time_while_others_go_through(server, monkeypatch):
@@ -155,17 +151,7 @@ def test_one_session_s_40_connections_are_served_a_few_at_a_time_while_others_go
     (held in the update worker's call); at most MAX_IN_FLIGHT of A's requests are read, the others
     are held unread, and session B's update and /health answer at once."""
     url, app = server
-    worker = app.state.live.worker
-    real = worker.run_update
-    release, started = threading.Event(), threading.Event()
-
-    def held(key, part, scenario, *rest):
-        if part == "sizing" and not started.is_set():
-            started.set()
-            release.wait(30)
-        return real(key, part, scenario, *rest)
-
-    monkeypatch.setattr(worker, "run_update", held)
+    started, release = hold_the_first_update(app, monkeypatch)
     from idsice_core.mission.scenario import baseline_scenario
 
     base = baseline_scenario().to_json_dict()

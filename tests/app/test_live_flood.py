@@ -17,10 +17,8 @@ import httpx
 import pytest
 
 from app.http import fairness
-from app.server.main import create_app
-from app.settings import Settings
 from idsice_core.mission.scenario import baseline_scenario
-from tests.app.threaded_server import threaded_server
+from tests.app.threaded_server import hold_the_first_update, threaded_live_server
 
 FLOOD = 60  # more requests at once than FastAPI's shared pool has threads (40)
 
@@ -31,12 +29,8 @@ def server(tmp_path, monkeypatch):
     # first few before they are read (tests/app/test_fairness.py): here the whole flood gets in
     monkeypatch.setattr(fairness, "MAX_IN_FLIGHT", 10 * FLOOD)
     monkeypatch.setattr(fairness, "BURST", 10.0 * FLOOD)
-    app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
-    try:
-        with threaded_server(app, limit_concurrency=1000) as (url, _):
-            yield url, app
-    finally:
-        app.state.live.worker.close()
+    with threaded_live_server(tmp_path) as served:
+        yield served
 
 
 def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stalls_health(server, monkeypatch):
@@ -110,17 +104,7 @@ def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(
     scenario that is not valid (a negative sail scale) and are answered stale, not 422, since
     their scenarios are never validated; the newest update, invalid too, gets its 422."""
     server, app = server
-    worker = app.state.live.worker
-    real = worker.run_update
-    release, started = threading.Event(), threading.Event()
-
-    def held(key, part, scenario, *rest):
-        if part == "sizing" and not started.is_set():
-            started.set()
-            release.wait(30)  # the first update computes until the flood is all in
-        return real(key, part, scenario, *rest)
-
-    monkeypatch.setattr(worker, "run_update", held)
+    started, release = hold_the_first_update(app, monkeypatch)  # the first computes until the flood is all in
     base = baseline_scenario().to_json_dict()
     invalid = {**base, "spacecraft": {**base["spacecraft"], "sail_scale": -1.0}}
     with httpx.Client(base_url=server, timeout=60) as http:

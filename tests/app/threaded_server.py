@@ -26,3 +26,35 @@ def threaded_server(app, **config):
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+@contextlib.contextmanager
+def threaded_live_server(tmp_path):
+    """Yield (base URL, app): the whole application (``create_app``, no evaluation workers, its
+    scenarios under ``tmp_path``) served by :func:`threaded_server`; its live workers closed after."""
+    from app.server.main import create_app
+    from app.settings import Settings
+
+    app = create_app(Settings(store_dir=tmp_path / "scenarios", evaluate_workers=0))
+    try:
+        with threaded_server(app, limit_concurrency=1000) as (url, _):
+            yield url, app
+    finally:
+        app.state.live.worker.close()
+
+
+def hold_the_first_update(app, monkeypatch) -> tuple[threading.Event, threading.Event]:
+    """Wrap the server's call of its update workers so that the first update's sizing computes
+    only once the test sets ``release``: (started, release). The updates after it go through."""
+    worker = app.state.live.worker
+    real = worker.run_update
+    release, started = threading.Event(), threading.Event()
+
+    def held(key, part, scenario, *rest):
+        if part == "sizing" and not started.is_set():
+            started.set()
+            release.wait(30)
+        return real(key, part, scenario, *rest)
+
+    monkeypatch.setattr(worker, "run_update", held)
+    return started, release
