@@ -8,7 +8,6 @@ connections, held beyond MAX_IN_FLIGHT, while another session and ``/health`` go
 from __future__ import annotations
 
 import asyncio
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from types import SimpleNamespace
