@@ -24,7 +24,6 @@ from starlette.requests import ClientDisconnect
 
 from app.http.errors import (  # noqa: F401 - re-exported for the API's routes
     MAX_ERRORS,
-    AnsweredEarly,
     ClientGone,
     cap_errors,
     error_body,
@@ -127,10 +126,6 @@ async def _os_error(request: Request, exc: OSError) -> JSONResponse:
                                    "storage_error"), status_code=500)
 
 
-async def _answered_early(request: Request, exc: AnsweredEarly) -> Response:
-    return exc.response
-
-
 async def _client_gone(request: Request, exc: ClientGone | ClientDisconnect) -> Response:
     return Response(status_code=499)  # nobody reads it: the client has gone
 
@@ -164,6 +159,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ClientGone, _client_gone)
     # a client gone while its request waited its turn (app.http.fairness): nobody to answer, nothing to log
     app.add_exception_handler(ClientDisconnect, _client_gone)
-    app.add_exception_handler(AnsweredEarly, _answered_early)
     app.add_exception_handler(StorageLimit, _storage_limit)
     app.add_exception_handler(OSError, _os_error)

@@ -61,7 +61,7 @@ def validate_body(model: type[BaseModel], body: bytes):
         return "errors", [{**e, "loc": ("body", *e["loc"])} for e in errors[:MAX_ERRORS]], len(errors)
 
 
-def is_json_content(content_type: str | None) -> bool:
+def _is_json(content_type: str | None) -> bool:
     media = (content_type or "").split(";", 1)[0].strip().lower()
     return media == "application/json" or (media.startswith("application/") and media.endswith("+json"))
 
@@ -79,7 +79,7 @@ class BoundedBodyRoute(APIRoute):
         async def handler(request):
             body = await request.body()
             pool = evaluate_pool(request.app) if len(body) > INLINE_BODY_BYTES else None
-            if pool is not None and is_json_content(request.headers.get("content-type")):
+            if pool is not None and _is_json(request.headers.get("content-type")):
                 budget = request.app.state.settings.validation_cpu_budget_s
                 future = pool.submit(client_key(request), validate_body, model, body, budget_s=budget, label="validation")
                 # Not cancelled if the client goes: what it submitted (a study) is still created.

@@ -103,16 +103,6 @@ def refuse_server_files(scenario, loc: tuple = ("body",)) -> None:
             "input": scenario.environment.space_weather_file}])
 
 
-class AnsweredEarly(Exception):
-    """A dependency that already has the route's answer (a live update that a newer one has
-    overtaken): raised before FastAPI validates the body, so that the body is never validated.
-    The application's handler sends ``response`` as it is."""
-
-    def __init__(self, response) -> None:
-        super().__init__("answered before the body was validated")
-        self.response = response
-
-
 # --- work that outlives its client -------------------------------------------------------------
 class ClientGone(Exception):
     """The client closed its connection before its answer was ready; its work was cancelled."""

@@ -16,8 +16,8 @@ than that is slowed, never failed.
 The key is the one the pools use (:func:`app.http.errors.fairness_key`): the access key's owner
 on a team server; else the live session, named by a ``/live/sessions/{id}/...`` path or by the
 page's ``X-Idsice-Session`` header (a session that exists, so made-up ids share one key); else
-one key for all anonymous clients. ``/api/v1/health`` and everything outside ``/api/`` and
-``/live/`` (the pages and their scripts) are never held.
+one key for all anonymous clients. ``/api/v1/health``, ``/live/sessions`` (a new tab) and
+everything outside ``/api/`` and ``/live/`` (the pages and their scripts) are never held.
 """
 
 from __future__ import annotations
@@ -36,8 +36,10 @@ RATE_PER_S = 150.0
 BURST = 150.0
 #: Keys remembered at most (the idle ones are forgotten first).
 MAX_KEYS = 4096
-#: Paths never held: the health probe (and every path outside these prefixes).
-EXEMPT_PATHS = frozenset({"/api/v1/health"})
+#: Paths never held: the health probe, and the opening of a live session (a new tab's first
+#: request, anonymous: it must not wait behind the anonymous key's slow requests; the sessions
+#: are bounded by MAX_SESSIONS); and every path outside these prefixes.
+EXEMPT_PATHS = frozenset({"/api/v1/health", "/live/sessions"})
 HELD_PREFIXES = ("/api/", "/live/")
 
 

@@ -31,10 +31,11 @@ touching the view, and a refine that is overtaken stops between its parts. The p
 drops any answer older than the one it shows.
 
 At most one update computes per session at a time; one that a newer seq overtakes while it
-waits for its turn is answered stale without computing, and without its scenario being
-validated: the turn is taken from the body's ``seq`` alone, before FastAPI validates the rest
-(issue 28, finding 2: 100 connections looping one session's update computed 379 answers that
-were all stale, and grew the server by 500 MB). The update's parts run in the update worker
+waits for its turn is answered stale without computing (issue 28, finding 2: 100 connections
+looping one session's update computed 379 answers that were all stale, and grew the server by
+500 MB). Its body is validated first all the same: an invalid update is a 422 naming the field,
+stale or not (validating the overtaken updates of a flood cost ~0.2 ms each; the key's fairness,
+:mod:`app.http.fairness`, bounds how many come). The update's parts run in the update worker
 processes (:class:`app.compute.pools.RefineWorker`), its view in the application's ``live``
 thread pool (:mod:`app.http.threads`), never in the pool that serves the other routes.
 """
@@ -46,14 +47,11 @@ import time
 
 import numpy as np
 import orjson
-from pydantic import TypeAdapter, ValidationError
-from typing import Annotated
-
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse
-from app.http.bodies import BoundedBodyRoute, is_json_content
+from app.http.bodies import BoundedBodyRoute
 from app.http.auth import owner_id
-from app.http.errors import NOT_JSON, AnsweredEarly, error_responses, field_error, refuse_server_files
+from app.http.errors import NOT_JSON, error_responses, field_error, refuse_server_files
 from app.compute.workers import WorkerLost
 from app.http.threads import run_in
 from app.scene.playback import (
@@ -157,58 +155,19 @@ async def create_session(request: Request) -> dict:
             "modes": list(MODES), "views": list(VIEWS), "parts": page_parts()}
 
 
-#: The update's ``seq`` field, validated alone (the same type and bounds as UpdateIn's).
-_SEQ = TypeAdapter(Annotated[UpdateIn.model_fields["seq"].annotation, *UpdateIn.model_fields["seq"].metadata])
-
-
-async def _seq_of(request: Request) -> int | None:
-    """The valid ``seq`` of a JSON body that FastAPI has parsed (and cached), else None."""
-    if not is_json_content(request.headers.get("content-type")):
-        return None
-    data = await request.json()
-    raw = data.seq if isinstance(data, UpdateIn) else data.get("seq") if isinstance(data, dict) else None
-    try:
-        return _SEQ.validate_python(raw)
-    except ValidationError:
-        return None
-
-
-def _stale(seq: int) -> AnsweredEarly:
-    return AnsweredEarly(FastJSONResponse({"seq": seq, "stale": True}))
-
-
-async def _update_turn(session_id: str, request: Request):
-    """The update's turn, taken before FastAPI validates its body (a dependency runs first).
-
-    From the parsed JSON it reads ``seq`` alone: an update older than the newest seq of its
-    session, or overtaken while it waits for the session's turn, is answered stale there and
-    its scenario is never validated (a flood of one session's updates had each of its ~1000
-    overtaken updates a second validated in the event loop, issue 28). The turn is held until
-    the update has been answered: one update of a session computes at a time. A body whose seq
-    is not valid, or an unknown session, goes on to FastAPI's validation and the route's 404."""
-    session = _live(request).get(session_id, owner_id(request))
-    seq = await _seq_of(request) if session is not None else None
-    if seq is None:
-        yield None
-        return
-    if not session.admit(seq):
-        raise _stale(seq)
-    async with session.update_turn:
-        if seq != session.latest_seq:  # overtaken while it waited: dropped before it computes
-            raise _stale(seq)
-        yield seq
-
-
 @router.post("/sessions/{session_id}/update", response_model=UpdateOut, response_class=FastJSONResponse, responses=_BODY_ERRORS)
-async def update(session_id: str, body: UpdateIn, request: Request, turn: int | None = Depends(_update_turn)):
+async def update(session_id: str, body: UpdateIn, request: Request):
     """Fast results for a control change, and the 3D view redrawn (see the module docstring)."""
     start = time.perf_counter()
     live = _live(request)
     session = _session(request, session_id)
-    if turn is None:  # not reached: a body without a valid seq has failed its validation already
-        raise field_error(422, ["body", "seq"], "the update's seq could not be read")
     refuse_server_files(body.scenario, ("body", "scenario"))
-    return await run_in(request.app, "live", _updated, live, session, body, start)
+    if not session.admit(body.seq):
+        return FastJSONResponse({"seq": body.seq, "stale": True})
+    async with session.update_turn:  # one update of a session computes at a time
+        if body.seq != session.latest_seq:  # overtaken while it waited: dropped before it computes
+            return FastJSONResponse({"seq": body.seq, "stale": True})
+        return await run_in(request.app, "live", _updated, live, session, body, start)
 
 
 def _updated(live: LiveSessions, session: LiveSession, body: UpdateIn, start: float):

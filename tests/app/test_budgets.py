@@ -20,9 +20,11 @@ import httpx
 import pytest
 import uvicorn
 
+from app.http import fairness
 from app.server.main import create_app
 from app.settings import Settings
 from idsice_core.mission.scenario import baseline_scenario
+from tests.app.threaded_server import fairness_guard
 
 pytestmark = pytest.mark.slow
 
@@ -125,8 +127,12 @@ def test_health_and_the_dashboard_answer_while_42_slow_requests_run_and_their_wo
             if pool is None:
                 return False
             with pool._lock:
-                return sum(len(q) for q in pool._queues.values()) + sum(w.task is not None for w in pool._workers) == 42
-        wait_until(all_in, what="42 deorbits in the pool")
+                in_pool = sum(len(q) for q in pool._queues.values()) + sum(w.task is not None for w in pool._workers)
+            anonymous = guard._keys.get("anonymous")
+            # one anonymous client: its first MAX_IN_FLIGHT requests read and in the pool, the rest held unread
+            return in_pool == fairness.MAX_IN_FLIGHT and anonymous is not None and len(anonymous.waiters) == 42 - in_pool
+        guard = fairness_guard(srv.app)
+        wait_until(all_in, what="8 deorbits in the pool and 34 held")
         with httpx.Client(base_url=srv.url, timeout=30) as http:
             assert http.get("/api/v1/health").status_code == 200
             assert http.get("/").status_code == 200
@@ -136,9 +142,11 @@ def test_health_and_the_dashboard_answer_while_42_slow_requests_run_and_their_wo
         assert pool.stats["done"] == 0  # every slow request was still running or waiting
         for sock in sockets:  # the clients leave
             sock.close()
-        wait_until(lambda: pool_idle(pool), what="the abandoned work to stop")
+        wait_until(lambda: pool_idle(pool) and guard._keys["anonymous"].idle(), what="the abandoned work to stop")
         stats = pool.stats
-        assert stats["done"] == 0 and stats["killed_cancel"] + stats["dropped"] == 42, stats
+        # none finished: the 8 in the pool were stopped, and each held one, given its turn, found its
+        # client gone (a quiet 499) or was dropped from the pool as soon as it came in
+        assert stats["done"] == 0 and fairness.MAX_IN_FLIGHT <= stats["killed_cancel"] + stats["dropped"] <= 42, stats
         assert stats["killed_cancel"] >= 1  # running ones were stopped, not only queued ones dropped
 
 

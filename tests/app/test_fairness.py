@@ -19,7 +19,7 @@ from app.http import fairness
 from app.http.fairness import KeyFairness
 from app.server.main import create_app
 from app.settings import Settings
-from tests.app.threaded_server import hold_the_first_update, threaded_live_server
+from tests.app.threaded_server import fairness_guard, hold_the_first_update, threaded_live_server
 
 
 class Sessions:
@@ -162,7 +162,8 @@ def test_one_session_s_40_connections_are_served_a_few_at_a_time_while_others_go
         with httpx.Client(base_url=url, timeout=60) as c:
             return c.post(f"/live/sessions/{session}/update", json={"seq": seq, "scenario": scenario})
 
-    guard = next(m for m in _middlewares(app) if isinstance(m, KeyFairness))
+    guard = fairness_guard(app)
+    assert isinstance(guard, KeyFairness)
     with ThreadPoolExecutor(41) as pool:
         first = pool.submit(update, a, 1)
         assert started.wait(30)
@@ -185,15 +186,6 @@ def test_one_session_s_40_connections_are_served_a_few_at_a_time_while_others_go
     assert all(r.status_code == 200 for r in answers)
     assert [r.json()["seq"] for r in answers if not r.json()["stale"]] == [40]  # the newest state computed; the rest dropped
 
-
-def _middlewares(app):
-    """The application's built middleware instances, outermost first."""
-    if app.middleware_stack is None:
-        app.middleware_stack = app.build_middleware_stack()
-    layer = app.middleware_stack
-    while layer is not None:
-        yield layer
-        layer = getattr(layer, "app", None)
 
 
 def test_a_client_gone_while_its_request_was_held_is_answered_quietly(tmp_path, caplog):

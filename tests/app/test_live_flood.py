@@ -99,12 +99,12 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     assert demoted == [False, True]
 
 
-def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(server, monkeypatch):
-    """The turn is taken from the body's seq alone: the overtaken updates of a flood carry a
-    scenario that is not valid (a negative sail scale) and are answered stale, not 422, since
-    their scenarios are never validated; the newest update, invalid too, gets its 422."""
+def test_an_invalid_update_is_a_422_at_once_and_overtakes_nothing(server, monkeypatch):
+    """Invalid input gets its 422 naming the field, stale or not (the schema fuzzer's contract):
+    updates with an invalid scenario sent while a valid one computes are refused at once, without
+    waiting for the session's turn, and do not make the valid one stale."""
     server, app = server
-    started, release = hold_the_first_update(app, monkeypatch)  # the first computes until the flood is all in
+    started, release = hold_the_first_update(app, monkeypatch)
     base = baseline_scenario().to_json_dict()
     invalid = {**base, "spacecraft": {**base["spacecraft"], "sail_scale": -1.0}}
     with httpx.Client(base_url=server, timeout=60) as http:
@@ -114,25 +114,17 @@ def test_an_overtaken_update_is_answered_stale_before_its_scenario_is_validated(
         with httpx.Client(base_url=server, timeout=60) as c:
             return c.post(f"/live/sessions/{session}/update", json={"seq": seq, "scenario": scenario})
 
-    def latest(probe) -> int:
-        return probe.get(f"/live/sessions/{session}").json()["latest_seq"]
-
-    with ThreadPoolExecutor(FLOOD) as pool, httpx.Client(base_url=server, timeout=5) as probe:
+    with ThreadPoolExecutor(2) as pool:
         first = pool.submit(update, 1, base)
         assert started.wait(30), "the first update never computed"
-        overtaken = [pool.submit(update, seq, invalid) for seq in range(2, FLOOD)]
-        deadline = time.monotonic() + 30
-        while latest(probe) != FLOOD - 1:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        newest = pool.submit(update, FLOOD, invalid)
-        while latest(probe) != FLOOD:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        refused = [update(seq, invalid) for seq in (2, 3, 0)]  # newer, newer, older: each refused at once
+        with httpx.Client(base_url=server, timeout=5) as probe:
+            latest = probe.get(f"/live/sessions/{session}").json()["latest_seq"]
+        still_computing = not first.done()
         release.set()
-        answers = [f.result() for f in overtaken]
-        assert first.result().status_code == 200
-        last = newest.result()
-    assert {(a.status_code, a.json()["stale"]) for a in answers} == {(200, True)}
-    assert last.status_code == 422
-    assert last.json()["detail"][0]["loc"][:4] == ["body", "scenario", "spacecraft", "sail_scale"]
+        answer = first.result()
+    assert still_computing and latest == 1
+    for r in refused:
+        assert r.status_code == 422
+        assert r.json()["detail"][0]["loc"][:4] == ["body", "scenario", "spacecraft", "sail_scale"]
+    assert answer.status_code == 200 and answer.json()["stale"] is False

@@ -58,3 +58,15 @@ def hold_the_first_update(app, monkeypatch) -> tuple[threading.Event, threading.
 
     monkeypatch.setattr(worker, "run_update", held)
     return started, release
+
+
+def fairness_guard(app):
+    """The application's :class:`app.http.fairness.KeyFairness` middleware instance (its stack built if need be)."""
+    from app.http.fairness import KeyFairness
+
+    if app.middleware_stack is None:
+        app.middleware_stack = app.build_middleware_stack()
+    layer = app.middleware_stack
+    while layer is not None and not isinstance(layer, KeyFairness):
+        layer = getattr(layer, "app", None)
+    return layer

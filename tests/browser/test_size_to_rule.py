@@ -75,7 +75,8 @@ def test_a_sized_design_applied_moves_the_sliders_the_cards_and_the_3d_view(new_
     assert state["spacecraft"]["sail_scale"] == reference.sail_scale and state["frame"]["gas_moles"] == reference.gas_moles
     # the pinned host mass carried to the new scale (the smaller sail's film taken off), and shown as pinned
     flown = reference.scenario["deorbit"]["mass_kg"]
-    assert state["deorbit"]["mass_kg"] == flown == reference.total_mass_kg and flown < 80.0
+    # (the design's total mass is its affine mass model at the answer: the same value to rounding)
+    assert state["deorbit"]["mass_kg"] == flown == pytest.approx(reference.total_mass_kg, rel=1e-12) and flown < 80.0
     ballistic = dash.wait_for_metric("ballistic", not_equal="", timeout_ms=WAIT_MS)
     assert "(pinned)" in ballistic and float(ballistic.split()[0]) == pytest.approx(flown, rel=1e-3)
     # the sliders and their number boxes follow
