@@ -86,12 +86,10 @@ class RefineWorker:
         self.update_pool.run("warm-up", os.getpid)
         self.pool.run("warm-up", os.getpid)
 
-    def run_update(self, session: str, part: str, scenario, demote: bool = False) -> object:
+    def run_update(self, session: str, part: str, scenario) -> object:
         """The update part's results for ``session``'s tab (or its access key), computed in an update
-        worker within ``budget_s`` (at the long tasks' nice level if ``demote``); the part's error
-        is raised here."""
-        return self.update_pool.submit(session, evaluate_part_of, part, scenario, budget_s=self.budget_s, label=part,
-                                       demote=demote).result()
+        worker within ``budget_s``; the part's error is raised here."""
+        return self.update_pool.submit(session, evaluate_part_of, part, scenario, budget_s=self.budget_s, label=part).result()
 
     def submit(self, session: str, part: str, scenario) -> Future:
         """The part's results (a core result model) for ``session``'s tab, as a Future."""

@@ -175,7 +175,6 @@ class _Task:
     budget_s: float | None
     label: str
     setting: str | None = None  # the Settings field of budget_s, when not the pool's
-    demote: bool = False  # run at LONG_TASK_NICE from its start
     future: Future = field(default_factory=Future)
 
 
@@ -234,13 +233,12 @@ class WorkerPool:
 
     # --- API --------------------------------------------------------------------------------
     def submit(self, key: str, fn, *args, budget_s: float | None = None, label: str = "",
-               budget_setting: str | None = None, demote: bool = False) -> Future:
+               budget_setting: str | None = None) -> Future:
         """Queue ``fn(*args)`` for ``key``; its Future gives the value or raises the task's
         exception (:class:`BudgetExceeded` past ``budget_s`` CPU seconds, naming
         ``budget_setting``, default the pool's). ``future.cancel()`` drops it, or kills its
-        worker if it runs. ``demote``: the task runs at LONG_TASK_NICE from its start, as a
-        long task does once it is long."""
-        task = _Task(key, fn, args, budget_s, label, budget_setting, demote)
+        worker if it runs."""
+        task = _Task(key, fn, args, budget_s, label, budget_setting)
         task.future.add_done_callback(lambda f: f.cancelled() and self._wake())
         with self._lock:
             if self._closed:
@@ -358,8 +356,6 @@ class WorkerPool:
             if idle is None:
                 idle = self._start_worker()
                 self._workers.append(idle)
-            if task.demote and not idle.demoted:
-                _demote(idle)  # before the task starts: it runs demoted from its first instruction
             try:
                 idle.conn.send((task.fn, task.args))
             except Exception as exc:  # noqa: BLE001 - e.g. an argument that does not pickle

@@ -177,13 +177,12 @@ def _updated(live: LiveSessions, session: LiveSession, body: UpdateIn, start: fl
     results: dict = {}
     errors: dict[str, str] = {}
     fairness = session.owner or session.session_id  # by tab, or by access key on a team server
-    demote = session.sends_ahead(time.monotonic())
     for part in UPDATE_PARTS:
         t0 = time.perf_counter()
         try:
             # in an update worker: the part's numerics never hold the server's interpreter lock
             results[part], reused = live.results.get(part, part_key(part, scenario),
-                                                     lambda p=part: live.worker.run_update(fairness, p, scenario, demote))
+                                                     lambda p=part: live.worker.run_update(fairness, p, scenario))
         except (IdsiceError, ImportError, WorkerLost) as exc:
             errors[part] = _failure(part, exc)
             reused = False
@@ -195,8 +194,7 @@ def _updated(live: LiveSessions, session: LiveSession, body: UpdateIn, start: fl
             errors[part] = _failure(part, exc)
             del results[part]
     with session.lock:
-        if body.seq != session.latest_seq:  # overtaken while it computed
-            session.overtaken_at = time.monotonic()
+        if body.seq != session.latest_seq:
             return FastJSONResponse({"seq": body.seq, "stale": True})
         geometry_changed = session.scenario is None or inputs_key(session.scenario, *GEOMETRY_INPUTS) != inputs_key(scenario, *GEOMETRY_INPUTS)
         if session.scenario is None or session.scenario != scenario:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import math
 import secrets
 import threading
 import time
@@ -30,10 +29,6 @@ from .models import ViewState
 
 #: Most live sessions kept at once; the least recently used is dropped beyond this.
 MAX_SESSIONS = 64
-#: How long a session whose update was overtaken while it computed has its updates computed at
-#: the long tasks' nice level, s (a flood of one session's updates kept an update worker busy at
-#: nice 3, taking the honest /evaluate's CPU, issue 28).
-OVERTAKEN_WINDOW_S = 10.0
 #: Scenario fields that change the drawn geometry (a recorded attitude run of another design
 #: must not be played back on this one).
 GEOMETRY_INPUTS = ("spacecraft", "frame.tube_inner_radius_m", "frame.wall_thickness_m")
@@ -80,14 +75,6 @@ class LiveSession:
     last_used: float = field(default_factory=time.monotonic)
     #: Held by the update that computes (one at a time per session; the others wait in the event loop).
     update_turn: asyncio.Lock = field(default_factory=asyncio.Lock)
-    #: When an update of this session was last overtaken while it computed (time.monotonic()).
-    overtaken_at: float = -math.inf
-
-    def sends_ahead(self, now: float) -> bool:
-        """Whether this session's updates were overtaken while computing in the last
-        OVERTAKEN_WINDOW_S: it sends faster than its answers come (a page waits for each answer
-        before it sends the next, so its updates never are), and its next ones run demoted."""
-        return now - self.overtaken_at < OVERTAKEN_WINDOW_S
 
     def admit(self, seq: int) -> bool:
         """Record ``seq``; False if a newer state has already been seen (the request is stale)."""

@@ -41,13 +41,10 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     lock = threading.Lock()
     stats = {"sizing": 0, "running": 0, "most": 0}
 
-    demoted = []
-
     def counted(key, part, scenario, *rest):
         if part != "sizing":
             return real(key, part, scenario, *rest)
         with lock:
-            demoted.append(bool(rest and rest[0]))
             stats["sizing"] += 1
             stats["running"] += 1
             stats["most"] = max(stats["most"], stats["running"])
@@ -95,8 +92,6 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     # the first (overtaken while it computed) and the newest computed; the 59 between were dropped unseen
     assert stats["sizing"] == 2
     assert [a["seq"] for a in answers if not a["stale"]] == [FLOOD + 1]
-    # the first, overtaken while it computed, marks the session as sending ahead: the newest is computed demoted
-    assert demoted == [False, True]
 
 
 def test_an_invalid_update_is_a_422_at_once_and_overtakes_nothing(server, monkeypatch):

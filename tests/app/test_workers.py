@@ -125,21 +125,3 @@ def test_a_long_task_yields_the_cpu_and_its_worker_is_not_reused():
     finally:
         pool.close()
 
-
-def test_a_task_submitted_demoted_runs_at_the_long_tasks_level_from_its_start():
-    """A live session that sends its updates faster than their answers come has them computed
-    demoted (issue 28): the task runs at LONG_TASK_NICE from its first instruction, on a worker
-    that is stopped after it; the next task gets a worker at the pool's own level."""
-    from app.compute.workers import LONG_TASK_NICE
-    from tests.app.worker_tasks import own_nice
-
-    pool = WorkerPool("test", 1, nice=3)
-    try:
-        pid, nice = pool.run("warm", own_nice)
-        assert nice < LONG_TASK_NICE
-        demoted_pid, demoted_nice = pool.submit("flood", own_nice, demote=True).result(timeout=60)
-        assert demoted_nice == LONG_TASK_NICE and demoted_pid == pid  # the idle worker, demoted for it
-        again_pid, again_nice = pool.run("honest", own_nice)
-        assert again_pid != demoted_pid and again_nice == nice  # stopped after it; a fresh one at nice 3
-    finally:
-        pool.close()

@@ -17,10 +17,3 @@ def spin_cpu(seconds: float) -> float:
     while time.process_time() < end:
         n += 1
     return float(n)
-
-
-def own_nice() -> tuple[int, int]:
-    """(pid, nice level) of the worker process that runs it."""
-    import os
-
-    return os.getpid(), os.getpriority(os.PRIO_PROCESS, 0)
