@@ -317,11 +317,10 @@ class WorkerPool:
         return None
 
     def _young(self) -> int:
-        """Busy workers whose task has used less than LONG_TASK_CPU_S (a demoted one is never
-        young: starved at its nice level, its CPU time may grow slowly for a long time)."""
+        """Busy workers whose task has used less than LONG_TASK_CPU_S."""
         young = 0
         for worker in self._workers:
-            if worker.task is not None and not worker.demoted:
+            if worker.task is not None:
                 used = _cpu_seconds(worker.process.pid)
                 young += used is None or used - worker.cpu_start < LONG_TASK_CPU_S
         return young

@@ -41,9 +41,9 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
     lock = threading.Lock()
     stats = {"sizing": 0, "running": 0, "most": 0}
 
-    def counted(key, part, scenario, *rest):
+    def counted(key, part, scenario):
         if part != "sizing":
-            return real(key, part, scenario, *rest)
+            return real(key, part, scenario)
         with lock:
             stats["sizing"] += 1
             stats["running"] += 1
@@ -52,7 +52,7 @@ def test_a_flood_of_one_session_s_updates_computes_one_at_a_time_and_never_stall
         try:
             if first:
                 release.wait(30)  # the first update computes until the flood is all in
-            return real(key, part, scenario, *rest)
+            return real(key, part, scenario)
         finally:
             with lock:
                 stats["running"] -= 1

@@ -124,4 +124,3 @@ def test_a_long_task_yields_the_cpu_and_its_worker_is_not_reused():
         assert pool.run("again", os.getpid) != quick  # a fresh worker at the pool's level
     finally:
         pool.close()
-

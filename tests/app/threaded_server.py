@@ -50,11 +50,11 @@ def hold_the_first_update(app, monkeypatch) -> tuple[threading.Event, threading.
     real = worker.run_update
     release, started = threading.Event(), threading.Event()
 
-    def held(key, part, scenario, *rest):
+    def held(key, part, scenario):
         if part == "sizing" and not started.is_set():
             started.set()
             release.wait(30)
-        return real(key, part, scenario, *rest)
+        return real(key, part, scenario)
 
     monkeypatch.setattr(worker, "run_update", held)
     return started, release
